@@ -1,0 +1,533 @@
+//! The experiment file: TOML with the sections `[problem]`, `[controller]`,
+//! `[algorithm]`, `[method]` and `[run]`. Every key is optional, with the default given
+//! on its field; unknown keys are refused. Loading has two stages: the TOML text (with
+//! any `section.key=value` overrides applied) becomes an [`ExperimentFile`], which is
+//! then validated and resolved (every default filled in, derived values computed) into
+//! an [`Experiment`]. The resolved file is what a run writes to its `config.toml`.
+
+use crate::net::{Activation, NetworkKind, NetworkSpec};
+use crate::optim::{Optimizer, Xnes, XnesParams};
+use crate::problems::Problem;
+use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
+use crate::seed::stream;
+use rand::RngExt as _;
+use serde::{Deserialize, Serialize};
+
+/// A mistake in an experiment file or an override.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The text is not valid TOML.
+    #[error("{origin}: not valid TOML: {message}")]
+    Syntax {
+        /// Where the text came from (a file name, or "the embedded default").
+        origin: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A key is unknown or its value has the wrong type.
+    #[error("{origin}: {message}")]
+    Schema {
+        /// Where the text came from.
+        origin: String,
+        /// The key's dotted path and what was wrong.
+        message: String,
+    },
+    /// An override is not of the form `section.key=value`.
+    #[error("--set {text:?}: {message}")]
+    Override {
+        /// The override as given.
+        text: String,
+        /// What was wrong.
+        message: String,
+    },
+    /// A value is outside what is allowed.
+    #[error("{origin}: {key} = {value} is not allowed: expected {expected}")]
+    Invalid {
+        /// Where the text came from.
+        origin: String,
+        /// The key's dotted path.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: String,
+    },
+}
+
+/// The `[problem]` section, chosen by `problem.name`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "name", rename_all = "kebab-case")]
+pub enum ProblemConfig {
+    /// Double-pole balancing (`double-pole`, the default).
+    DoublePole(DoublePoleConfig),
+}
+
+impl Default for ProblemConfig {
+    fn default() -> Self {
+        ProblemConfig::DoublePole(DoublePoleConfig::default())
+    }
+}
+
+impl ProblemConfig {
+    /// The same problem with its defaults filled in.
+    pub fn resolved(&self) -> Self {
+        match self {
+            ProblemConfig::DoublePole(c) => ProblemConfig::DoublePole(c.resolved()),
+        }
+    }
+
+    /// The problem, ready to run episodes.
+    pub fn build(&self) -> Box<dyn Problem> {
+        match self {
+            ProblemConfig::DoublePole(c) => Box::new(DoublePole::new(c)),
+        }
+    }
+
+    /// The description saved with a controller: the name, the variant and every
+    /// parameter that differs from the variant's default.
+    pub fn description(&self) -> serde_json::Value {
+        let (mut this, default) = match self {
+            ProblemConfig::DoublePole(c) => (
+                serde_json::to_value(ProblemConfig::DoublePole(c.resolved())),
+                serde_json::to_value(ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))),
+            ),
+        };
+        if let (Ok(serde_json::Value::Object(this)), Ok(serde_json::Value::Object(default))) = (&mut this, &default) {
+            this.retain(|key, value| key == "name" || key == "variant" || default.get(key) != Some(value));
+        }
+        this.unwrap_or(serde_json::Value::Null)
+    }
+
+    fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        match self {
+            ProblemConfig::DoublePole(c) => c.validate().map_err(|(key, value, expected)| ConfigError::Invalid {
+                origin: origin.into(),
+                key: format!("problem.{key}"),
+                value,
+                expected: expected.into(),
+            }),
+        }
+    }
+}
+
+/// The `[controller]` section: the network evolved.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerConfig {
+    /// `fully-recurrent` (default), `elman` or `feed-forward`.
+    pub kind: NetworkKind,
+    /// Hidden neurons (10).
+    pub hidden: i64,
+    /// Hidden activation: `tanh` (default), `logistic` or `linear`.
+    pub activation: Activation,
+    /// Output activation: `tanh` (default), `logistic` or `linear`.
+    pub output_activation: Activation,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            kind: NetworkKind::FullyRecurrent,
+            hidden: 10,
+            activation: Activation::Tanh,
+            output_activation: Activation::Tanh,
+        }
+    }
+}
+
+/// The `[algorithm]` section, chosen by `algorithm.name`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "name", rename_all = "kebab-case")]
+pub enum AlgorithmConfig {
+    /// xNES (`xnes`, the default).
+    Xnes(XnesConfig),
+}
+
+impl Default for AlgorithmConfig {
+    fn default() -> Self {
+        AlgorithmConfig::Xnes(XnesConfig::default())
+    }
+}
+
+/// xNES settings; the learning rates and λ default to the reference's values for the
+/// network's dimension d.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct XnesConfig {
+    /// λ, candidates per generation (default `4 + ⌊3 ln d⌋`).
+    pub population: Option<i64>,
+    /// η_μ (default 1).
+    pub eta_mu: Option<f64>,
+    /// η_σ (default `3(3 + ln d)/(5 d √d)`).
+    pub eta_sigma: Option<f64>,
+    /// η_B (default as η_σ).
+    pub eta_b: Option<f64>,
+    /// σ0 (default 1).
+    pub sigma0: Option<f64>,
+    /// The initial centre is uniform in ±this (default 1, as in the paper).
+    pub init_range: Option<f64>,
+}
+
+/// The `[method]` section: the paper's robust-optimization method.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MethodConfig {
+    /// NEE, evaluation episodes per candidate (20).
+    pub nee: i64,
+    /// NVE, post-evaluation episodes of each generation's best (200).
+    pub nve: i64,
+    /// F in [0, 1]: the evaluation conditions change every round(1/F) generations,
+    /// never for 0 (1).
+    pub frequency: f64,
+    /// Episodes allowed, evaluation plus post-evaluation (1,000,000).
+    pub budget: i64,
+    /// Fresh test episodes of the chosen controller at the end, outside the budget (1000).
+    pub test_episodes: i64,
+}
+
+impl Default for MethodConfig {
+    fn default() -> Self {
+        MethodConfig { nee: 20, nve: 200, frequency: 1.0, budget: 1_000_000, test_episodes: 1000 }
+    }
+}
+
+/// The `[run]` section.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// The master seed of every random stream (1).
+    pub seed: u64,
+    /// Evaluation threads; 0 = one per core (0). Results do not depend on it.
+    pub threads: i64,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        RunConfig { seed: 1, threads: 0 }
+    }
+}
+
+/// An experiment file as written, before validation.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ExperimentFile {
+    /// What to solve.
+    pub problem: ProblemConfig,
+    /// The network.
+    pub controller: ControllerConfig,
+    /// The optimizer.
+    pub algorithm: AlgorithmConfig,
+    /// The robust-optimization method.
+    pub method: MethodConfig,
+    /// Seed and threads.
+    pub run: RunConfig,
+}
+
+/// A validated experiment with every default resolved.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// The resolved file: what `config.toml` holds.
+    pub file: ExperimentFile,
+    /// The network's shape.
+    pub network: NetworkSpec,
+    /// The optimizer's resolved parameters.
+    pub algorithm: Algorithm,
+    /// NEE.
+    pub nee: usize,
+    /// NVE.
+    pub nve: usize,
+    /// F.
+    pub frequency: f64,
+    /// The episode budget.
+    pub budget: u64,
+    /// Test episodes at the end.
+    pub test_episodes: usize,
+    /// Evaluation threads (≥ 1).
+    pub threads: usize,
+    /// The master seed.
+    pub seed: u64,
+}
+
+/// The embedded default experiment, the one `rone run` runs without a file.
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../../../examples/default.toml");
+
+/// Parses `value` as a TOML value, or takes it as a string when it is not one
+/// (`--set problem.variant=classic-markov` needs no quotes).
+fn parse_value(value: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {value}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(value.to_string()))
+}
+
+/// Applies one `section.key=value` override to `table`.
+fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ConfigError> {
+    let err = |message: &str| ConfigError::Override { text: text.into(), message: message.into() };
+    let (path, value) = text.split_once('=').ok_or_else(|| err("expected section.key=value"))?;
+    let keys: Vec<&str> = path.trim().split('.').collect();
+    if keys.len() < 2 || keys.iter().any(|k| k.is_empty()) {
+        return Err(err("the key must be dotted, as in method.budget=200000"));
+    }
+    let (last, sections) = keys.split_last().expect("at least two keys");
+    let mut current = table;
+    for section in sections {
+        let entry = current.entry(section.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        current = entry.as_table_mut().ok_or_else(|| err(&format!("`{section}` is not a section")))?;
+    }
+    current.insert(last.to_string(), parse_value(value.trim()));
+    Ok(())
+}
+
+impl ExperimentFile {
+    /// Parses the TOML `text` (from `origin`, named in errors) with `overrides` of the
+    /// form `section.key=value` applied on top.
+    pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        let mut table: toml::Table =
+            toml::from_str(text).map_err(|e| ConfigError::Syntax { origin: origin.into(), message: e.to_string() })?;
+        for text in overrides {
+            apply_override(&mut table, text)?;
+        }
+        // The selecting keys are optional too.
+        for (section, default) in [("problem", "double-pole"), ("algorithm", "xnes")] {
+            if let Some(toml::Value::Table(t)) = table.get_mut(section) {
+                t.entry("name").or_insert_with(|| toml::Value::String(default.into()));
+            }
+        }
+        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.into_inner().to_string();
+            let message = message.trim().trim_end_matches('\n');
+            ConfigError::Schema {
+                origin: origin.into(),
+                message: if path == "." { message.to_string() } else { format!("in `{path}`: {message}") },
+            }
+        })
+    }
+
+    /// Validates every value and fills in every default.
+    pub fn resolve(&self, origin: &str) -> Result<Experiment, ConfigError> {
+        let invalid = |key: &str, value: &dyn std::fmt::Display, expected: &str| ConfigError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        };
+        let m = &self.method;
+        if m.nee < 1 {
+            return Err(invalid("method.nee", &m.nee, "at least 1 evaluation episode"));
+        }
+        if m.nve < 1 {
+            return Err(invalid("method.nve", &m.nve, "at least 1 post-evaluation episode"));
+        }
+        if !(0.0..=1.0).contains(&m.frequency) {
+            return Err(invalid("method.frequency", &m.frequency, "a frequency F in [0, 1]"));
+        }
+        if m.budget < 1 {
+            return Err(invalid("method.budget", &m.budget, "a positive number of episodes"));
+        }
+        if m.test_episodes < 0 {
+            return Err(invalid("method.test_episodes", &m.test_episodes, "0 or more episodes"));
+        }
+        if self.run.threads < 0 {
+            return Err(invalid("run.threads", &self.run.threads, "0 (one per core) or more"));
+        }
+        if self.controller.hidden < 1 {
+            return Err(invalid("controller.hidden", &self.controller.hidden, "at least 1 hidden neuron"));
+        }
+        self.problem.validate(origin)?;
+        let problem = self.problem.resolved();
+        let built = problem.build();
+        let network = NetworkSpec {
+            kind: self.controller.kind,
+            inputs: built.observation_size(),
+            hidden: self.controller.hidden as usize,
+            outputs: built.action_size(),
+            activation: self.controller.activation,
+            output_activation: self.controller.output_activation,
+        };
+        let d = network.parameter_count();
+        let algorithm = match &self.algorithm {
+            AlgorithmConfig::Xnes(x) => {
+                let defaults = XnesParams::defaults(d);
+                let population = x.population.unwrap_or(defaults.population as i64);
+                if population < 2 {
+                    return Err(invalid("algorithm.population", &population, "at least 2"));
+                }
+                let params = XnesParams {
+                    population: population as usize,
+                    eta_mu: x.eta_mu.unwrap_or(defaults.eta_mu),
+                    eta_sigma: x.eta_sigma.unwrap_or(defaults.eta_sigma),
+                    eta_b: x.eta_b.unwrap_or(defaults.eta_b),
+                    sigma0: x.sigma0.unwrap_or(defaults.sigma0),
+                };
+                for (key, value) in [
+                    ("algorithm.eta_mu", params.eta_mu),
+                    ("algorithm.eta_sigma", params.eta_sigma),
+                    ("algorithm.eta_b", params.eta_b),
+                    ("algorithm.sigma0", params.sigma0),
+                ] {
+                    if !(value.is_finite() && value > 0.0) {
+                        return Err(invalid(key, &value, "a positive number"));
+                    }
+                }
+                let init_range = x.init_range.unwrap_or(1.0);
+                if !(init_range.is_finite() && init_range >= 0.0) {
+                    return Err(invalid("algorithm.init_range", &init_range, "a number ≥ 0"));
+                }
+                Algorithm::Xnes { params, init_range }
+            }
+        };
+        let threads = match self.run.threads {
+            0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+            n => n as usize,
+        };
+        let file = ExperimentFile {
+            problem,
+            controller: self.controller.clone(),
+            algorithm: algorithm.to_config(),
+            method: m.clone(),
+            run: RunConfig { seed: self.run.seed, threads: threads as i64 },
+        };
+        Ok(Experiment {
+            file,
+            network,
+            algorithm,
+            nee: m.nee as usize,
+            nve: m.nve as usize,
+            frequency: m.frequency,
+            budget: m.budget as u64,
+            test_episodes: m.test_episodes as usize,
+            threads,
+            seed: self.run.seed,
+        })
+    }
+}
+
+impl Experiment {
+    /// Loads the experiment in `text` (from `origin`) with `overrides` applied.
+    pub fn load(text: &str, origin: &str, overrides: &[String]) -> Result<Self, ConfigError> {
+        ExperimentFile::parse(text, origin, overrides)?.resolve(origin)
+    }
+
+    /// The resolved experiment as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(&self.file).expect("an experiment always serialises")
+    }
+
+    /// The optimizer, with its initial state drawn from the stream `("init", 0)`.
+    pub fn optimizer(&self) -> Box<dyn Optimizer> {
+        let d = self.network.parameter_count();
+        let mut rng = stream(self.seed, "init", 0);
+        match &self.algorithm {
+            Algorithm::Xnes { params, init_range } => {
+                let mean = (0..d).map(|_| init_range * rng.random_range(-1.0..=1.0)).collect();
+                Box::new(Xnes::new(mean, params.clone()))
+            }
+        }
+    }
+}
+
+/// An optimizer's resolved parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Algorithm {
+    /// xNES, its centre initialised uniformly in ±`init_range`.
+    Xnes {
+        /// The static parameters.
+        params: XnesParams,
+        /// Half-width of the initial centre's range.
+        init_range: f64,
+    },
+}
+
+impl Algorithm {
+    /// The `[algorithm]` section with every value filled in.
+    fn to_config(&self) -> AlgorithmConfig {
+        match self {
+            Algorithm::Xnes { params, init_range } => AlgorithmConfig::Xnes(XnesConfig {
+                population: Some(params.population as i64),
+                eta_mu: Some(params.eta_mu),
+                eta_sigma: Some(params.eta_sigma),
+                eta_b: Some(params.eta_b),
+                sigma0: Some(params.sigma0),
+                init_range: Some(*init_range),
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn empty_file_gives_the_defaults() {
+        let e = Experiment::load("", "test", &[]).unwrap();
+        assert_eq!(e.network.parameter_count(), 165);
+        assert_eq!((e.nee, e.nve, e.frequency), (20, 200, 1.0));
+        assert!(e.to_toml().contains("name = \"double-pole\""));
+    }
+
+    #[test]
+    fn resolved_file_reloads_to_the_same_experiment() {
+        let e = Experiment::load("", "test", &["problem.variant=classic-markov".into()]).unwrap();
+        let again = Experiment::load(&e.to_toml(), "config.toml", &[]).unwrap();
+        assert_eq!(e, again);
+        assert_eq!(e.network.inputs, 6);
+    }
+
+    #[test]
+    fn overrides_apply_with_and_without_quotes() {
+        let e = Experiment::load(
+            "[method]\nnee = 5\n",
+            "t",
+            &["method.budget=200000".into(), "controller.kind=\"elman\"".into(), "method.frequency=0.1".into()],
+        )
+        .unwrap();
+        assert_eq!((e.budget, e.nee, e.frequency), (200_000, 5, 0.1));
+        assert_eq!(e.network.kind, NetworkKind::Elman);
+    }
+
+    fn error(text: &str, overrides: &[&str]) -> String {
+        let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Experiment::load(text, "exp.toml", &overrides).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn unknown_keys_are_named_with_the_allowed_ones() {
+        let e = error("[method]\nnees = 3\n", &[]);
+        assert!(e.contains("exp.toml") && e.contains("nees") && e.contains("`nee`"), "{e}");
+        let e = error("[problem]\nmass = 3\n", &[]);
+        assert!(e.contains("mass") && e.contains("pole1_mass"), "{e}");
+        let e = error("", &["runs.seed=3"]);
+        assert!(e.contains("runs") && e.contains("method"), "{e}");
+        let e = error("[algorithm]\nname = \"nope\"\n", &[]);
+        assert!(e.contains("nope") && e.contains("xnes"), "{e}");
+    }
+
+    #[test]
+    fn bad_values_are_refused() {
+        assert!(error("[method]\nnee = \"x\"\n", &[]).contains("method.nee"));
+        for (key, value) in [
+            ("method.nee", "0"),
+            ("method.nve", "0"),
+            ("method.budget", "-5"),
+            ("method.frequency", "1.5"),
+            ("method.frequency", "-0.1"),
+            ("problem.pole1_mass", "-1.0"),
+        ] {
+            let e = error("", &[&format!("{key}={value}")]);
+            assert!(e.contains(key) && e.contains("expected"), "{e}");
+        }
+        assert!(error("[method\n", &[]).contains("not valid TOML"));
+        assert!(error("", &["budget"]).contains("section.key=value"));
+    }
+
+    #[test]
+    fn description_keeps_only_non_defaults() {
+        let e = Experiment::load("", "t", &["problem.pole1_mass=0.5".into()]).unwrap();
+        let d = e.file.problem.description();
+        assert_eq!(d, serde_json::json!({"name": "double-pole", "variant": "extended", "pole1_mass": 0.5}));
+        let back: ProblemConfig = serde_json::from_value(d).unwrap();
+        assert_eq!(back.resolved(), e.file.problem);
+    }
+}

@@ -1,0 +1,102 @@
+//! Evaluation of genomes × conditions into a matrix of episode scores, serially or on
+//! threads.
+//!
+//! Work is split into blocks of episodes of one genome ([`Problem::episodes`]); each
+//! block writes its own slots of the score matrix, and every reduction over the matrix
+//! runs afterwards in a fixed order, so the result is bit-identical for any number of
+//! threads.
+
+use crate::net::NetworkSpec;
+use crate::problems::Problem;
+use crate::variation::Conditions;
+use rayon::prelude::*;
+
+/// Episodes per block handed to a problem at once.
+const BLOCK: usize = 16;
+
+/// Episode scores, one row per genome and one column per condition.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Returns {
+    columns: usize,
+    scores: Vec<f64>,
+}
+
+impl Returns {
+    /// The scores of genome `genome`, one per condition.
+    pub fn row(&self, genome: usize) -> &[f64] {
+        &self.scores[genome * self.columns..(genome + 1) * self.columns]
+    }
+
+    /// Number of genomes.
+    pub fn rows(&self) -> usize {
+        self.scores.len().checked_div(self.columns).unwrap_or(0)
+    }
+
+    /// Number of episodes in the matrix.
+    pub fn episodes(&self) -> u64 {
+        self.scores.len() as u64
+    }
+
+    /// The mean score of each genome (its fitness on these conditions); a row with a NaN
+    /// has a NaN mean, which the optimizers rank last.
+    pub fn means(&self) -> Vec<f64> {
+        (0..self.rows()).map(|g| mean(self.row(g))).collect()
+    }
+}
+
+/// The arithmetic mean, summed in index order.
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+/// Runs episodes on the calling thread or on a pool of threads.
+#[derive(Debug)]
+pub struct Evaluator {
+    pool: Option<rayon::ThreadPool>,
+}
+
+impl Evaluator {
+    /// An evaluator on `threads` threads (1: serial, on the calling thread).
+    pub fn new(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        let pool = if threads > 1 {
+            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)
+        } else {
+            None
+        };
+        Ok(Evaluator { pool })
+    }
+
+    /// Scores every genome of `population` (networks of shape `spec`) on every condition.
+    pub fn evaluate(
+        &self,
+        problem: &dyn Problem,
+        spec: &NetworkSpec,
+        population: &[Vec<f64>],
+        conditions: &[Conditions],
+    ) -> Returns {
+        let columns = conditions.len();
+        let mut scores = vec![0.0; population.len() * columns];
+        if columns == 0 {
+            return Returns { columns, scores };
+        }
+        let run_block = |genome: usize, block: usize, out: &mut [f64]| {
+            let start = block * BLOCK;
+            problem.episodes(spec, &population[genome], &conditions[start..start + out.len()], out);
+        };
+        match &self.pool {
+            None => {
+                for (genome, row) in scores.chunks_mut(columns).enumerate() {
+                    for (block, out) in row.chunks_mut(BLOCK).enumerate() {
+                        run_block(genome, block, out);
+                    }
+                }
+            }
+            Some(pool) => pool.install(|| {
+                scores.par_chunks_mut(columns).enumerate().for_each(|(genome, row)| {
+                    row.par_chunks_mut(BLOCK).enumerate().for_each(|(block, out)| run_block(genome, block, out));
+                });
+            }),
+        }
+        Returns { columns, scores }
+    }
+}

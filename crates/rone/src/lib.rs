@@ -1,0 +1,26 @@
+//! rone: robust neuroevolution.
+//!
+//! Evolves neural-network controllers that keep working, immediately, when the
+//! conditions they meet change, with the method of P. Pagliuca and S. Nolfi, "Robust
+//! optimization through neuroevolution", PLoS ONE 14(3): e0213193 (2019): each candidate
+//! is evaluated on a few sampled conditions shared by its whole generation, the
+//! conditions change across generations with frequency F, and each generation's best is
+//! post-evaluated on a fixed independent set to pick the run's result.
+//!
+//! The parts: [`seed`] (named random streams), [`variation`] (condition spaces and
+//! matrices), [`schedule`] (which conditions each generation uses, the budget), [`net`]
+//! (controllers), [`problems`], [`optim`] (ask/tell optimizers), [`eval`] (serial and
+//! threaded evaluation), [`config`] (the experiment file), [`controller`] (the saved
+//! controller format) and [`run`] (the run loop).
+
+pub mod config;
+pub mod controller;
+pub mod eval;
+pub mod functions;
+pub mod net;
+pub mod optim;
+pub mod problems;
+pub mod run;
+pub mod schedule;
+pub mod seed;
+pub mod variation;

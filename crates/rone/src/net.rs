@@ -1,0 +1,265 @@
+//! Neural controllers over a flat parameter vector: feed-forward, Elman and fully
+//! recurrent networks, as in the lab code of Pagliuca & Nolfi (spec: networks.md).
+//!
+//! Every kind has one bias per hidden and output neuron (there is no bias input unit)
+//! and all activations start at 0 in each episode ([`Network::reset`]). The flat layout,
+//! which saved controllers depend on and which must therefore never change, is: all
+//! biases first (hidden 1…H, then outputs 1…O), then, for each receiving neuron in the
+//! order hidden 1…H, outputs 1…O, its incoming weights in the sender order below.
+//!
+//! | kind | hidden neuron j receives | output neuron k receives | parameters |
+//! |---|---|---|---|
+//! | `feed-forward` | inputs(t) | hidden(t) | H+O + H·I + O·H |
+//! | `elman` | inputs(t), hidden(t−1) | hidden(t), outputs(t−1) | H+O + H·(I+H) + O·(H+O) |
+//! | `fully-recurrent` | inputs(t), hidden(t−1), outputs(t−1) | inputs(t), hidden(t−1), outputs(t−1) | (H+O)·(1+I+H+O) |
+//!
+//! For 3-10-1 that is 51, 152 and 165 parameters. The fully recurrent network updates
+//! synchronously: `net_j = b_j + Σ w·input(t) + Σ w·act(t−1)`, `act_j(t) = f(net_j)`, and
+//! the action is the output activations.
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+/// The topology of a network.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NetworkKind {
+    /// Inputs → hidden → outputs, no memory.
+    FeedForward,
+    /// Hidden and outputs each keep their own previous activations (Elman 1990).
+    Elman,
+    /// Hidden and outputs receive inputs and every hidden and output neuron's previous
+    /// activation (the paper's controller).
+    FullyRecurrent,
+}
+
+impl fmt::Display for NetworkKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NetworkKind::FeedForward => "feed-forward",
+            NetworkKind::Elman => "elman",
+            NetworkKind::FullyRecurrent => "fully-recurrent",
+        })
+    }
+}
+
+/// A neuron's activation function.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Activation {
+    /// tanh, in (−1, 1): the paper's choice.
+    Tanh,
+    /// The logistic function 1/(1+e^−x), in (0, 1).
+    Logistic,
+    /// The identity.
+    Linear,
+}
+
+impl Activation {
+    #[inline]
+    fn apply(self, x: f64) -> f64 {
+        match self {
+            Activation::Tanh => x.tanh(),
+            Activation::Logistic => 1.0 / (1.0 + (-x).exp()),
+            Activation::Linear => x,
+        }
+    }
+}
+
+/// The shape of a network: enough, with a parameter vector, to rebuild it exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NetworkSpec {
+    /// The topology.
+    pub kind: NetworkKind,
+    /// Number of input units (set by the problem).
+    pub inputs: usize,
+    /// Number of hidden neurons.
+    pub hidden: usize,
+    /// Number of output neurons (set by the problem).
+    pub outputs: usize,
+    /// Activation of the hidden neurons.
+    pub activation: Activation,
+    /// Activation of the output neurons.
+    pub output_activation: Activation,
+}
+
+impl NetworkSpec {
+    /// Length of the flat parameter vector (see the module docs for the layout).
+    pub fn parameter_count(&self) -> usize {
+        let (i, h, o) = (self.inputs, self.hidden, self.outputs);
+        let biases = h + o;
+        biases
+            + match self.kind {
+                NetworkKind::FeedForward => h * i + o * h,
+                NetworkKind::Elman => h * (i + h) + o * (h + o),
+                NetworkKind::FullyRecurrent => (h + o) * (i + h + o),
+            }
+    }
+}
+
+/// A network with its parameters and activation state, ready to step.
+#[derive(Clone, Debug)]
+pub struct Network<'p> {
+    spec: NetworkSpec,
+    params: &'p [f64],
+    /// Activations of hidden 1…H then outputs 1…O after the last step.
+    state: Vec<f64>,
+    /// Scratch for the synchronous update.
+    next: Vec<f64>,
+}
+
+/// The dot product of `weights` with `values`.
+#[inline]
+fn dot(weights: &[f64], values: &[f64]) -> f64 {
+    weights.iter().zip(values).map(|(w, v)| w * v).sum()
+}
+
+impl<'p> Network<'p> {
+    /// Builds the network `spec` over `params`, which must have
+    /// [`NetworkSpec::parameter_count`] values (checked by the caller that reads them).
+    ///
+    /// # Panics
+    /// If `params` has the wrong length: that is a programming error, not bad input.
+    pub fn new(spec: NetworkSpec, params: &'p [f64]) -> Self {
+        assert_eq!(params.len(), spec.parameter_count(), "parameter vector of the wrong length");
+        let units = spec.hidden + spec.outputs;
+        Network { spec, params, state: vec![0.0; units], next: vec![0.0; units] }
+    }
+
+    /// The network's shape.
+    pub fn spec(&self) -> &NetworkSpec {
+        &self.spec
+    }
+
+    /// Sets every activation to 0, as at the start of an episode.
+    pub fn reset(&mut self) {
+        self.state.fill(0.0);
+    }
+
+    /// One step: reads `inputs` (length I) and returns the output activations (length O).
+    pub fn step(&mut self, inputs: &[f64]) -> &[f64] {
+        let NetworkSpec { kind, inputs: n_in, hidden: h, outputs: o, .. } = self.spec;
+        debug_assert_eq!(inputs.len(), n_in);
+        let (biases, weights) = self.params.split_at(h + o);
+        let (act, out_act) = (self.spec.activation, self.spec.output_activation);
+        match kind {
+            NetworkKind::FullyRecurrent => {
+                let stride = n_in + h + o;
+                for (j, (next, w)) in self.next.iter_mut().zip(weights.chunks_exact(stride)).enumerate() {
+                    let net = biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], &self.state);
+                    *next = if j < h { act.apply(net) } else { out_act.apply(net) };
+                }
+                std::mem::swap(&mut self.state, &mut self.next);
+            }
+            NetworkKind::Elman => {
+                let (w_hidden, w_out) = weights.split_at(h * (n_in + h));
+                let (prev_hidden, prev_out) = self.state.split_at(h);
+                let (next_hidden, next_out) = self.next.split_at_mut(h);
+                for (j, (next, w)) in next_hidden.iter_mut().zip(w_hidden.chunks_exact(n_in + h)).enumerate() {
+                    *next = act.apply(biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], prev_hidden));
+                }
+                for (k, (next, w)) in next_out.iter_mut().zip(w_out.chunks_exact(h + o)).enumerate() {
+                    let net = biases[h + k] + dot(&w[..h], next_hidden) + dot(&w[h..], prev_out);
+                    *next = out_act.apply(net);
+                }
+                std::mem::swap(&mut self.state, &mut self.next);
+            }
+            NetworkKind::FeedForward => {
+                let (w_hidden, w_out) = weights.split_at(h * n_in);
+                let (hidden, out) = self.state.split_at_mut(h);
+                for (j, (unit, w)) in hidden.iter_mut().zip(w_hidden.chunks_exact(n_in)).enumerate() {
+                    *unit = act.apply(biases[j] + dot(w, inputs));
+                }
+                for (k, (unit, w)) in out.iter_mut().zip(w_out.chunks_exact(h)).enumerate() {
+                    *unit = out_act.apply(biases[h + k] + dot(w, hidden));
+                }
+            }
+        }
+        &self.state[h..]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(kind: NetworkKind, inputs: usize, hidden: usize, outputs: usize) -> NetworkSpec {
+        NetworkSpec {
+            kind,
+            inputs,
+            hidden,
+            outputs,
+            activation: Activation::Tanh,
+            output_activation: Activation::Tanh,
+        }
+    }
+
+    #[test]
+    fn parameter_counts_match_the_paper() {
+        assert_eq!(spec(NetworkKind::FeedForward, 3, 10, 1).parameter_count(), 51);
+        assert_eq!(spec(NetworkKind::Elman, 3, 10, 1).parameter_count(), 152);
+        assert_eq!(spec(NetworkKind::FullyRecurrent, 3, 10, 1).parameter_count(), 165);
+    }
+
+    // The hand computations below use a 1-input, 2-hidden, 1-output network.
+    const X: [f64; 2] = [0.5, -1.0];
+
+    #[test]
+    fn feed_forward_by_hand() {
+        // biases h1 h2 o; h1←x; h2←x; o←h1,h2
+        let p = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.7];
+        let mut net = Network::new(spec(NetworkKind::FeedForward, 1, 2, 1), &p);
+        for x in X {
+            let h1 = (0.1 + 0.4 * x).tanh();
+            let h2 = (-0.2 - 0.5 * x).tanh();
+            let o = (0.3 + 0.6 * h1 + 0.7 * h2).tanh();
+            assert!((net.step(&[x])[0] - o).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn elman_by_hand() {
+        // biases h1 h2 o; h1←x,h1',h2'; h2←x,h1',h2'; o←h1,h2,o'
+        let p = [0.1, -0.2, 0.3, 0.4, 0.5, -0.6, -0.7, 0.8, 0.9, 1.0, -1.1, 1.2];
+        let mut net = Network::new(spec(NetworkKind::Elman, 1, 2, 1), &p);
+        let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
+        for x in X {
+            let n1 = (0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2).tanh();
+            let n2 = (-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2).tanh();
+            o = (0.3 + 1.0 * n1 - 1.1 * n2 + 1.2 * o).tanh();
+            (h1, h2) = (n1, n2);
+            assert!((net.step(&[x])[0] - o).abs() < 1e-15);
+        }
+    }
+
+    #[test]
+    fn fully_recurrent_by_hand_and_reset() {
+        // biases h1 h2 o; each of h1, h2, o ← x, h1', h2', o'
+        let p = [0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, -0.7, 0.8, 0.9, -1.0, 1.1, -1.2, 1.3, 0.2];
+        let mut net = Network::new(spec(NetworkKind::FullyRecurrent, 1, 2, 1), &p);
+        let run = |net: &mut Network| {
+            let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
+            for x in X {
+                let n1 = (0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2 + 0.7 * o).tanh();
+                let n2 = (-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2 - 1.0 * o).tanh();
+                let no = (0.3 + 1.1 * x - 1.2 * h1 + 1.3 * h2 + 0.2 * o).tanh();
+                (h1, h2, o) = (n1, n2, no);
+                assert!((net.step(&[x])[0] - o).abs() < 1e-15);
+            }
+        };
+        run(&mut net);
+        net.reset();
+        run(&mut net);
+    }
+
+    #[test]
+    fn logistic_and_linear() {
+        let p = [0.0, 0.0, 1.0, 1.0];
+        let mut s = spec(NetworkKind::FeedForward, 1, 1, 1);
+        s.activation = Activation::Linear;
+        s.output_activation = Activation::Logistic;
+        let mut net = Network::new(s, &p);
+        assert!((net.step(&[2.0])[0] - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-15);
+    }
+}

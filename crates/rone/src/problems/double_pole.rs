@@ -1,0 +1,347 @@
+//! Double-pole balancing: a cart on a track with two poles hinged side by side, in the
+//! form of Wieland (1991) with the constants of the paper's lab code (spec:
+//! double-pole.md).
+//!
+//! Variants:
+//! - `extended` (the paper's section 2.1, the default): second pole half of the first
+//!   (0.05 kg, half-length 0.25 m), observations without velocities
+//!   `(x/4.8, θ1/0.52, θ2/0.52)`, every episode from a varied initial state.
+//! - `classic-markov`: second pole 1/10 of the first (0.01 kg, 0.05 m), observations with
+//!   velocities `(x/4.8, ẋ/2, θ1/0.52, θ̇1/2, θ2/0.52, θ̇2/2)`.
+//! - `classic-nonmarkov`: the classic second pole, observations without velocities.
+//!
+//! Where the paper's text and the authors' code disagree the defaults follow the code,
+//! and the text's values are options: `pole1_mass = 0.5` (code: 0.1) and
+//! `theta1_range = 0.0472` (code: 0.10472 for both poles).
+//!
+//! Physics, per pole i: `t_i = μp·θ̇_i/(m_i l_i)`,
+//! `F̃_i = m_i l_i θ̇_i² sin θ_i + ¾ m_i cos θ_i (t_i + g sin θ_i)`,
+//! `m̃_i = m_i (1 − ¾ cos² θ_i)`; `ẍ = (F + F̃_1 + F̃_2)/(M + m̃_1 + m̃_2)`,
+//! `θ̈_i = −(3/(4 l_i))(ẍ cos θ_i + g sin θ_i + t_i)`, with g = −9.8 and no cart friction
+//! (the reference codes define μc but never use it). Each control step is two classical
+//! RK4 steps of τ = 0.01 s; the force is 10·a for the controller's tanh output a.
+//! Observations and actions pass through `f32`, as in the reference code; the state is
+//! `f64`. An episode lasts up to 1000 steps and fails when `|x| > 2.4` or either
+//! `|θ| > 0.628329` rad (36°); each step scores 1, the failing step 0, and the episode's
+//! score is the balanced steps over the maximum.
+
+use crate::net::Network;
+use crate::problems::Problem;
+use crate::variation::{Conditions, Parameter, VariationSpace};
+use serde::{Deserialize, Serialize};
+
+/// Which double-pole problem.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// The paper's extended non-Markovian problem.
+    #[default]
+    Extended,
+    /// The classic problem with velocity inputs (DPV's physics).
+    ClassicMarkov,
+    /// The classic problem without velocity inputs (DPNV's physics).
+    ClassicNonmarkov,
+}
+
+/// Every constant of the double pole; the `[problem]` section of an experiment file.
+/// Fields left out take the defaults of the authors' code; the three marked "by variant"
+/// take the variant's value.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DoublePoleConfig {
+    /// The variant (default `extended`).
+    pub variant: Variant,
+    /// Cart mass M in kg (1.0).
+    pub cart_mass: f64,
+    /// Mass of pole 1 in kg (0.1; the paper's text says 0.5).
+    pub pole1_mass: f64,
+    /// Half-length of pole 1 in m (0.5).
+    pub pole1_half_length: f64,
+    /// Mass of pole 2 in kg (by variant: 0.05 extended, 0.01 classic).
+    pub pole2_mass: Option<f64>,
+    /// Half-length of pole 2 in m (by variant: 0.25 extended, 0.05 classic).
+    pub pole2_half_length: Option<f64>,
+    /// Hinge friction μp (2e-6).
+    pub hinge_friction: f64,
+    /// Gravity g in m/s², negative (−9.8).
+    pub gravity: f64,
+    /// Force in N for a full action (10).
+    pub force: f64,
+    /// RK4 step τ in s (0.01).
+    pub tau: f64,
+    /// RK4 steps per control step (2).
+    pub substeps: u32,
+    /// Control steps of a full episode (1000).
+    pub max_steps: u32,
+    /// The track's half-length in m: the episode fails beyond it (2.4).
+    pub track_limit: f64,
+    /// The largest pole angle in rad before failure (0.628329, 36°).
+    pub angle_limit: f64,
+    /// Whether the controller observes the velocities (by variant: only `classic-markov`).
+    pub velocity_inputs: Option<bool>,
+    /// Initial x uniform in ±this, m (1.944).
+    pub x_range: f64,
+    /// Initial ẋ uniform in ±this, m/s (1.215).
+    pub x_dot_range: f64,
+    /// Initial θ1 uniform in ±this, rad (0.10472; the paper's text says 0.0472).
+    pub theta1_range: f64,
+    /// Initial θ̇1 uniform in ±this, rad/s (0.135088).
+    pub theta1_dot_range: f64,
+    /// Initial θ2 uniform in ±this, rad (0.10472).
+    pub theta2_range: f64,
+    /// Initial θ̇2 uniform in ±this, rad/s (0.135088).
+    pub theta2_dot_range: f64,
+}
+
+impl Default for DoublePoleConfig {
+    fn default() -> Self {
+        DoublePoleConfig {
+            variant: Variant::Extended,
+            cart_mass: 1.0,
+            pole1_mass: 0.1,
+            pole1_half_length: 0.5,
+            pole2_mass: None,
+            pole2_half_length: None,
+            hinge_friction: 0.000002,
+            gravity: -9.8,
+            force: 10.0,
+            tau: 0.01,
+            substeps: 2,
+            max_steps: 1000,
+            track_limit: 2.4,
+            angle_limit: 0.628329,
+            velocity_inputs: None,
+            x_range: 1.944,
+            x_dot_range: 1.215,
+            theta1_range: 0.10472,
+            theta1_dot_range: 0.135088,
+            theta2_range: 0.10472,
+            theta2_dot_range: 0.135088,
+        }
+    }
+}
+
+impl DoublePoleConfig {
+    /// The defaults of `variant`.
+    pub fn for_variant(variant: Variant) -> Self {
+        DoublePoleConfig { variant, ..Self::default() }.resolved()
+    }
+
+    /// The same configuration with the variant's values filled in.
+    pub fn resolved(&self) -> Self {
+        let classic = self.variant != Variant::Extended;
+        DoublePoleConfig {
+            pole2_mass: Some(self.pole2_mass.unwrap_or(if classic { 0.01 } else { 0.05 })),
+            pole2_half_length: Some(self.pole2_half_length.unwrap_or(if classic { 0.05 } else { 0.25 })),
+            velocity_inputs: Some(self.velocity_inputs.unwrap_or(self.variant == Variant::ClassicMarkov)),
+            ..self.clone()
+        }
+    }
+
+    /// Checks every constant; on failure names the key and what is allowed.
+    pub fn validate(&self) -> Result<(), (&'static str, String, &'static str)> {
+        let r = self.resolved();
+        let positive = [
+            ("cart_mass", r.cart_mass),
+            ("pole1_mass", r.pole1_mass),
+            ("pole1_half_length", r.pole1_half_length),
+            ("pole2_mass", r.pole2_mass.unwrap_or_default()),
+            ("pole2_half_length", r.pole2_half_length.unwrap_or_default()),
+            ("tau", r.tau),
+            ("track_limit", r.track_limit),
+            ("angle_limit", r.angle_limit),
+        ];
+        for (key, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err((key, value.to_string(), "a positive number"));
+            }
+        }
+        let non_negative = [
+            ("hinge_friction", r.hinge_friction),
+            ("force", r.force),
+            ("x_range", r.x_range),
+            ("x_dot_range", r.x_dot_range),
+            ("theta1_range", r.theta1_range),
+            ("theta1_dot_range", r.theta1_dot_range),
+            ("theta2_range", r.theta2_range),
+            ("theta2_dot_range", r.theta2_dot_range),
+        ];
+        for (key, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err((key, value.to_string(), "a number ≥ 0"));
+            }
+        }
+        if !r.gravity.is_finite() {
+            return Err(("gravity", r.gravity.to_string(), "a finite number (−9.8 in the reference)"));
+        }
+        if r.substeps == 0 {
+            return Err(("substeps", "0".into(), "at least 1"));
+        }
+        if r.max_steps == 0 {
+            return Err(("max_steps", "0".into(), "at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// The cart-pole state `(x, ẋ, θ1, θ̇1, θ2, θ̇2)` in SI units.
+pub type State = [f64; 6];
+
+/// What one episode did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// Control steps balanced (the failing step not included).
+    pub balanced: u32,
+    /// Control steps simulated, the failing one included.
+    pub steps: u32,
+    /// The episode's score, balanced / max_steps.
+    pub score: f64,
+}
+
+/// The double-pole problem, ready to run episodes.
+#[derive(Clone, Debug)]
+pub struct DoublePole {
+    config: DoublePoleConfig,
+    masses: [f64; 2],
+    half_lengths: [f64; 2],
+    velocity_inputs: bool,
+    space: VariationSpace,
+}
+
+impl DoublePole {
+    /// The problem described by `config` (validated by the caller).
+    pub fn new(config: &DoublePoleConfig) -> Self {
+        let config = config.resolved();
+        let masses = [config.pole1_mass, config.pole2_mass.unwrap_or_default()];
+        let half_lengths = [config.pole1_half_length, config.pole2_half_length.unwrap_or_default()];
+        let ranges = [
+            ("x", config.x_range),
+            ("x_dot", config.x_dot_range),
+            ("theta1", config.theta1_range),
+            ("theta1_dot", config.theta1_dot_range),
+            ("theta2", config.theta2_range),
+            ("theta2_dot", config.theta2_dot_range),
+        ];
+        let space = VariationSpace {
+            parameters: ranges
+                .iter()
+                .map(|&(name, r)| Parameter { name: name.into(), low: -r, high: r })
+                .collect(),
+        };
+        let velocity_inputs = config.velocity_inputs.unwrap_or_default();
+        DoublePole { config, masses, half_lengths, velocity_inputs, space }
+    }
+
+    /// The resolved configuration.
+    pub fn config(&self) -> &DoublePoleConfig {
+        &self.config
+    }
+
+    /// The state derivative for a force `force` in N (Wieland's equations, module docs).
+    #[inline]
+    fn derivatives(&self, force: f64, s: &State) -> State {
+        let g = self.config.gravity;
+        let mu_p = self.config.hinge_friction;
+        let mut effective_force = 0.0;
+        let mut effective_mass = 0.0;
+        let mut trig = [(0.0, 0.0); 2];
+        let mut friction = [0.0; 2];
+        for i in 0..2 {
+            let (m, l) = (self.masses[i], self.half_lengths[i]);
+            let (theta, theta_dot) = (s[2 + 2 * i], s[3 + 2 * i]);
+            let (sin, cos) = theta.sin_cos();
+            let t = mu_p * theta_dot / (m * l);
+            effective_force += m * l * theta_dot * theta_dot * sin + 0.75 * m * cos * (t + g * sin);
+            effective_mass += m * (1.0 - 0.75 * cos * cos);
+            trig[i] = (sin, cos);
+            friction[i] = t;
+        }
+        let x_acc = (force + effective_force) / (self.config.cart_mass + effective_mass);
+        let theta_acc = |i: usize| {
+            let (sin, cos) = trig[i];
+            -0.75 * (x_acc * cos + g * sin + friction[i]) / self.half_lengths[i]
+        };
+        [s[1], x_acc, s[3], theta_acc(0), s[5], theta_acc(1)]
+    }
+
+    /// One classical RK4 step of τ, summed in the reference code's order.
+    fn rk4(&self, force: f64, y: &State) -> State {
+        let tau = self.config.tau;
+        let (half, sixth) = (tau * 0.5, tau / 6.0);
+        let along = |d: &State, h: f64| -> State { std::array::from_fn(|i| y[i] + h * d[i]) };
+        let k1 = self.derivatives(force, y);
+        let k2 = self.derivatives(force, &along(&k1, half));
+        let k3 = self.derivatives(force, &along(&k2, half));
+        let k4 = self.derivatives(force, &along(&k3, tau));
+        std::array::from_fn(|i| y[i] + sixth * (k1[i] + k4[i] + 2.0 * (k2[i] + k3[i])))
+    }
+
+    /// Advances `state` by one control step under the action `action` in [−1, 1].
+    pub fn step(&self, state: &mut State, action: f64) {
+        let force = self.config.force * f64::from(action as f32);
+        for _ in 0..self.config.substeps {
+            *state = self.rk4(force, state);
+        }
+    }
+
+    /// Whether `state` is outside the limits; a non-finite state always is.
+    pub fn failed(&self, s: &State) -> bool {
+        let angle = self.config.angle_limit;
+        !(s[0].abs() <= self.config.track_limit && s[2].abs() <= angle && s[4].abs() <= angle)
+    }
+
+    /// Writes the controller's observation of `s` into `obs`.
+    pub fn observe(&self, s: &State, obs: &mut [f64]) {
+        let scaled = |v: f64, scale: f64| f64::from((v / scale) as f32);
+        if self.velocity_inputs {
+            obs[0] = scaled(s[0], 4.8);
+            obs[1] = scaled(s[1], 2.0);
+            obs[2] = scaled(s[2], 0.52);
+            obs[3] = scaled(s[3], 2.0);
+            obs[4] = scaled(s[4], 0.52);
+            obs[5] = scaled(s[5], 2.0);
+        } else {
+            obs[0] = scaled(s[0], 4.8);
+            obs[1] = scaled(s[2], 0.52);
+            obs[2] = scaled(s[4], 0.52);
+        }
+    }
+
+    /// Runs one episode of `network` (already reset) from `start`.
+    pub fn run(&self, network: &mut Network<'_>, start: State) -> Outcome {
+        let mut state = start;
+        let mut obs = [0.0; 6];
+        let obs = &mut obs[..self.observation_size()];
+        let max_steps = self.config.max_steps;
+        let mut balanced = 0;
+        while balanced < max_steps {
+            self.observe(&state, obs);
+            let action = network.step(obs)[0];
+            self.step(&mut state, action);
+            if self.failed(&state) {
+                return Outcome { balanced, steps: balanced + 1, score: f64::from(balanced) / f64::from(max_steps) };
+            }
+            balanced += 1;
+        }
+        Outcome { balanced, steps: balanced, score: 1.0 }
+    }
+}
+
+impl Problem for DoublePole {
+    fn variation_space(&self) -> &VariationSpace {
+        &self.space
+    }
+
+    fn observation_size(&self) -> usize {
+        if self.velocity_inputs { 6 } else { 3 }
+    }
+
+    fn action_size(&self) -> usize {
+        1
+    }
+
+    fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64 {
+        let v = &conditions.values;
+        self.run(network, [v[0], v[1], v[2], v[3], v[4], v[5]]).score
+    }
+}

@@ -1,0 +1,278 @@
+//! The run loop: ask → evaluate on the generation's conditions → tell → post-evaluate the
+//! generation's best → record, until the budget is spent; then test the chosen
+//! controller on fresh conditions.
+//!
+//! A generation starts only if all of its episodes (λ·NEE evaluations plus NVE
+//! post-evaluations) fit in what is left of the budget, so a run never exceeds it; the
+//! episodes used are counted exactly and reported.
+
+use crate::config::Experiment;
+use crate::controller::{ControllerFile, FORMAT};
+use crate::eval::{Evaluator, mean};
+use crate::optim::shaping::ranking;
+use crate::schedule::{Budget, Schedule};
+use crate::seed::stream;
+use serde::Serialize;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Why a run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The output folder could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// The output folder exists and overwriting was not asked for.
+    #[error("{0}: the run folder already exists (choose another --out, or --force to overwrite it)")]
+    Exists(PathBuf),
+    /// The budget cannot pay for one generation.
+    #[error("method.budget = {budget} is smaller than one generation ({needed} episodes: λ·NEE + NVE)")]
+    BudgetTooSmall {
+        /// The budget.
+        budget: u64,
+        /// The episodes of one generation.
+        needed: u64,
+    },
+    /// The thread pool could not be built.
+    #[error("cannot start {threads} evaluation threads: {message}")]
+    Threads {
+        /// Threads asked for.
+        threads: usize,
+        /// The cause.
+        message: String,
+    },
+}
+
+/// One row of `generations.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct GenerationRecord {
+    /// The generation, from 0.
+    pub generation: u64,
+    /// Episodes used so far, this generation's post-evaluation included.
+    pub evaluations: u64,
+    /// The best fitness of the generation.
+    pub best_fitness: f64,
+    /// The mean fitness of the generation.
+    pub mean_fitness: f64,
+    /// The performance (post-evaluation score) of the generation's best.
+    pub performance: f64,
+    /// The best performance so far.
+    pub best_performance: f64,
+    /// The optimizer's step size after this generation.
+    pub step_size: f64,
+}
+
+/// Scores of one controller on a set of conditions.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ScoreSummary {
+    /// Episodes run.
+    pub episodes: usize,
+    /// Mean score.
+    pub mean: f64,
+    /// Standard deviation (population).
+    pub std: f64,
+    /// Lowest score.
+    pub min: f64,
+    /// Highest score.
+    pub max: f64,
+}
+
+impl ScoreSummary {
+    /// Summarises `scores`.
+    pub fn of(scores: &[f64]) -> Self {
+        let m = mean(scores);
+        let var = scores.iter().map(|s| (s - m).powi(2)).sum::<f64>() / scores.len() as f64;
+        ScoreSummary {
+            episodes: scores.len(),
+            mean: m,
+            std: var.sqrt(),
+            min: scores.iter().copied().fold(f64::INFINITY, f64::min),
+            max: scores.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+}
+
+/// `summary.json`: the run's result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// `rone-summary/1`.
+    pub format: &'static str,
+    /// Generations run.
+    pub generations: u64,
+    /// Episodes used (evaluation plus post-evaluation).
+    pub evaluations: u64,
+    /// The budget.
+    pub budget: u64,
+    /// The best performance: the run's result, comparable with the paper's tables.
+    pub best_performance: f64,
+    /// The fitness of the controller with the best performance.
+    pub best_fitness: f64,
+    /// The generation that controller was born in.
+    pub best_generation: u64,
+    /// Episodes used when it was found.
+    pub best_evaluations: u64,
+    /// The chosen controller on fresh test conditions, outside the budget: an unbiased
+    /// estimate (the best performance is biased upwards by selection on the PEVM).
+    pub test: Option<ScoreSummary>,
+    /// The master seed.
+    pub seed: u64,
+    /// Evaluation threads used.
+    pub threads: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// Told of each generation as it finishes (a progress bar, a log).
+pub trait Observer {
+    /// Called after each generation with the episodes used and the budget.
+    fn generation(&mut self, record: &GenerationRecord, budget: &Budget);
+}
+
+/// An observer that does nothing.
+impl Observer for () {
+    fn generation(&mut self, _: &GenerationRecord, _: &Budget) {}
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io { path: path.to_path_buf(), source }
+}
+
+/// Writes `contents` to `path` through a temporary file, so a reader never sees half.
+fn write_atomically(path: &Path, contents: &str) -> Result<(), RunError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, contents).map_err(io_error(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io_error(path))
+}
+
+/// Creates the run folder `out`; an existing one is an error unless `force`.
+pub fn create_run_folder(out: &Path, force: bool) -> Result<(), RunError> {
+    if out.exists() {
+        if !force {
+            return Err(RunError::Exists(out.to_path_buf()));
+        }
+        std::fs::remove_dir_all(out).map_err(io_error(out))?;
+    }
+    std::fs::create_dir_all(out).map_err(io_error(out))
+}
+
+/// Runs `experiment`, writing its outputs into the existing folder `out`.
+pub fn run(experiment: &Experiment, out: &Path, observer: &mut dyn Observer) -> Result<Summary, RunError> {
+    let started = Instant::now();
+    let problem = experiment.file.problem.build();
+    let spec = experiment.network;
+    let mut optimizer = experiment.optimizer();
+    let evaluator = Evaluator::new(experiment.threads)
+        .map_err(|e| RunError::Threads { threads: experiment.threads, message: e.to_string() })?;
+    let schedule = Schedule::new(
+        experiment.seed,
+        problem.variation_space().clone(),
+        experiment.nee,
+        experiment.nve,
+        experiment.frequency,
+    );
+    let post_matrix = schedule.post_evaluation_matrix();
+    let mut budget = Budget::new(experiment.budget);
+
+    write_atomically(&out.join("config.toml"), &experiment.to_toml())?;
+    let csv_path = out.join("generations.csv");
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(io_error(&csv_path))?);
+    writeln!(csv, "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size")
+        .map_err(io_error(&csv_path))?;
+
+    let mut best: Option<ControllerFile> = None;
+    let mut generation = 0u64;
+    let mut matrix = schedule.evaluation_matrix(0);
+    let mut epoch = schedule.epoch(0);
+    loop {
+        let population = optimizer.ask(&mut stream(experiment.seed, "ask", generation));
+        let cost = (population.len() * experiment.nee + experiment.nve) as u64;
+        if !budget.fits(cost) {
+            if generation == 0 {
+                return Err(RunError::BudgetTooSmall { budget: budget.limit(), needed: cost });
+            }
+            break;
+        }
+        if schedule.epoch(generation) != epoch {
+            epoch = schedule.epoch(generation);
+            matrix = schedule.evaluation_matrix(generation);
+        }
+        let returns = evaluator.evaluate(problem.as_ref(), &spec, &population, &matrix);
+        budget.charge(returns.episodes());
+        let fitness = returns.means();
+        optimizer.tell(&fitness);
+
+        let champion = ranking(&fitness)[0];
+        let post = evaluator.evaluate(problem.as_ref(), &spec, &population[champion..=champion], &post_matrix);
+        budget.charge(post.episodes());
+        let performance = mean(post.row(0));
+        if best.as_ref().is_none_or(|b| performance > b.performance) {
+            let controller = ControllerFile {
+                format: FORMAT.into(),
+                problem: experiment.file.problem.description(),
+                network: spec,
+                parameters: population[champion].clone(),
+                performance,
+                fitness: fitness[champion],
+                generation,
+                evaluations: budget.used(),
+                seed: experiment.seed,
+            };
+            write_atomically(&out.join("best.json"), &controller.to_json())?;
+            best = Some(controller);
+        }
+        let record = GenerationRecord {
+            generation,
+            evaluations: budget.used(),
+            best_fitness: fitness[champion],
+            mean_fitness: mean(&fitness),
+            performance,
+            best_performance: best.as_ref().map_or(f64::NAN, |b| b.performance),
+            step_size: optimizer.step_size(),
+        };
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{}",
+            record.generation,
+            record.evaluations,
+            record.best_fitness,
+            record.mean_fitness,
+            record.performance,
+            record.best_performance,
+            record.step_size
+        )
+        .and_then(|()| csv.flush())
+        .map_err(io_error(&csv_path))?;
+        observer.generation(&record, &budget);
+        generation += 1;
+    }
+
+    let best = best.expect("the first generation always fits, so a best exists");
+    let test = (experiment.test_episodes > 0).then(|| {
+        let matrix = schedule.test_matrix(experiment.test_episodes);
+        let scores = evaluator.evaluate(problem.as_ref(), &spec, std::slice::from_ref(&best.parameters), &matrix);
+        ScoreSummary::of(scores.row(0))
+    });
+    let summary = Summary {
+        format: "rone-summary/1",
+        generations: generation,
+        evaluations: budget.used(),
+        budget: budget.limit(),
+        best_performance: best.performance,
+        best_fitness: best.fitness,
+        best_generation: best.generation,
+        best_evaluations: best.evaluations,
+        test,
+        seed: experiment.seed,
+        threads: experiment.threads,
+        seconds: started.elapsed().as_secs_f64(),
+    };
+    let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
+    write_atomically(&out.join("summary.json"), &json)?;
+    Ok(summary)
+}
