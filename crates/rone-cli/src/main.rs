@@ -1,1 +1,228 @@
-fn main(){}
+//! `rone`: the command-line tool. It parses arguments, calls the library and maps
+//! errors to messages and exit codes; everything else lives in the `rone` crate.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use rone::config::{DEFAULT_EXPERIMENT, Experiment};
+use rone::controller::ControllerFile;
+use rone::eval::Evaluator;
+use rone::run::{GenerationRecord, Observer, ScoreSummary, create_run_folder, run};
+use rone::schedule::Budget;
+use rone::seed::stream;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Robust neuroevolution: evolve neural controllers that keep working when the
+/// conditions change (Pagliuca & Nolfi's method).
+#[derive(Parser)]
+#[command(name = "rone", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Evolve a controller: runs an experiment file, or the embedded default without one.
+    Run {
+        /// The experiment file (TOML); without it, the embedded default
+        /// (examples/default.toml).
+        experiment: Option<PathBuf>,
+        /// The run folder to create (default: runs/<experiment>-seed<N>, numbered if taken).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The master seed (the same as --set run.seed=N).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Evaluation threads, 0 = one per core (the same as --set run.threads=N).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Overrides a key of the experiment file, e.g. --set method.budget=200000.
+        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+        overrides: Vec<String>,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+        /// Replace the run folder if it exists.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Post-evaluate a saved controller on fresh conditions of its problem; prints JSON.
+    Eval {
+        /// A controller file (rone-controller/1), such as a run's best.json.
+        controller: PathBuf,
+        /// Number of episodes.
+        #[arg(long, default_value_t = 1000)]
+        episodes: usize,
+        /// Seed of the conditions (the stream ("eval", 0) of this seed).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Evaluation threads, 0 = one per core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+}
+
+/// A progress bar on the terminal: generation, episodes/budget, best performance, ETA.
+struct Progress(ProgressBar);
+
+impl Observer for Progress {
+    fn generation(&mut self, record: &GenerationRecord, budget: &Budget) {
+        self.0.set_length(budget.limit());
+        self.0.set_position(budget.used());
+        self.0.set_message(format!(
+            "gen {}  best performance {:.4}",
+            record.generation, record.best_performance
+        ));
+    }
+}
+
+fn threads_or_cores(threads: usize) -> usize {
+    if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    }
+}
+
+/// The default run folder: runs/<stem>-seed<N>, with -2, -3, … if it is taken.
+fn default_out(stem: &str, seed: u64) -> PathBuf {
+    let base = PathBuf::from("runs").join(format!("{stem}-seed{seed}"));
+    (1..)
+        .map(|i| {
+            if i == 1 {
+                base.clone()
+            } else {
+                PathBuf::from(format!("{}-{i}", base.display()))
+            }
+        })
+        .find(|p| !p.exists())
+        .expect("some numbered folder is free")
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_command(
+    experiment: Option<&Path>,
+    out: Option<PathBuf>,
+    seed: Option<u64>,
+    threads: Option<usize>,
+    mut overrides: Vec<String>,
+    quiet: bool,
+    force: bool,
+) -> Result<()> {
+    let (text, origin, stem) = match experiment {
+        Some(path) => (
+            std::fs::read_to_string(path)
+                .with_context(|| format!("{}: cannot read the experiment file", path.display()))?,
+            path.display().to_string(),
+            path.file_stem()
+                .map_or("run".into(), |s| s.to_string_lossy().into_owned()),
+        ),
+        None => (
+            DEFAULT_EXPERIMENT.to_string(),
+            "the embedded default experiment".into(),
+            "default".into(),
+        ),
+    };
+    overrides.extend(seed.map(|s| format!("run.seed={s}")));
+    overrides.extend(threads.map(|t| format!("run.threads={t}")));
+    let experiment = Experiment::load(&text, &origin, &overrides)?;
+    let out = out.unwrap_or_else(|| default_out(&stem, experiment.seed));
+    create_run_folder(&out, force)?;
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(experiment.budget)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} episodes  {msg}  ETA {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let mut progress = Progress(bar);
+    let summary = run(&experiment, &out, &mut progress)?;
+    progress.0.finish_and_clear();
+    if !quiet {
+        eprintln!(
+            "{}: {} generations, {} episodes; best performance {:.4} (generation {}){}",
+            out.display(),
+            summary.generations,
+            summary.evaluations,
+            summary.best_performance,
+            summary.best_generation,
+            summary.test.map_or(String::new(), |t| format!(
+                ", test score {:.4} on {} fresh episodes",
+                t.mean, t.episodes
+            ))
+        );
+    }
+    Ok(())
+}
+
+fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Result<()> {
+    anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
+    let (controller, problem_config) = ControllerFile::read(path)?;
+    let problem = problem_config.build();
+    let conditions = problem
+        .variation_space()
+        .sample(&mut stream(seed, "eval", 0), episodes);
+    let evaluator =
+        Evaluator::new(threads_or_cores(threads)).context("cannot start the evaluation threads")?;
+    let returns = evaluator.evaluate(
+        problem.as_ref(),
+        &controller.network,
+        std::slice::from_ref(&controller.parameters),
+        &conditions,
+    );
+    let scores = ScoreSummary::of(returns.row(0));
+    let report = serde_json::json!({
+        "controller": path.display().to_string(),
+        "problem": controller.problem,
+        "episodes": scores.episodes,
+        "seed": seed,
+        "performance": scores.mean,
+        "std": scores.std,
+        "min": scores.min,
+        "max": scores.max,
+    });
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Run {
+            experiment,
+            out,
+            seed,
+            threads,
+            overrides,
+            quiet,
+            force,
+        } => run_command(
+            experiment.as_deref(),
+            out,
+            seed,
+            threads,
+            overrides,
+            quiet,
+            force,
+        ),
+        Command::Eval {
+            controller,
+            episodes,
+            seed,
+            threads,
+        } => eval_command(&controller, episodes, seed, threads),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,1 +1,72 @@
-fn main(){}
+//! Double-pole control steps per second on one core with the paper's 165-parameter
+//! fully recurrent network, over random starts of the extended problem.
+//!
+//! Run with `cargo bench -p rone --bench double_pole`. Two controllers: one evolved by
+//! `rone run` (episodes mostly long, the steady-state cost of a step) and a random one
+//! (episodes of a few dozen steps, so episode set-up counts too). Criterion's
+//! throughput line reports the steps per second.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use rone::net::{Activation, Network, NetworkKind, NetworkSpec};
+use rone::problems::Problem;
+use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
+use rone::seed::stream;
+use rone::variation::Conditions;
+use std::hint::black_box;
+
+const EVOLVED: &str = include_str!("data/dpole-xnes.json");
+
+fn total_steps(pole: &DoublePole, spec: NetworkSpec, params: &[f64], starts: &[Conditions]) -> u64 {
+    let mut net = Network::new(spec, params);
+    starts
+        .iter()
+        .map(|c| {
+            net.reset();
+            let v = &c.values;
+            u64::from(
+                pole.run(&mut net, [v[0], v[1], v[2], v[3], v[4], v[5]])
+                    .steps,
+            )
+        })
+        .sum()
+}
+
+fn steps_per_second(c: &mut Criterion) {
+    let pole = DoublePole::new(&DoublePoleConfig::default());
+    let spec = NetworkSpec {
+        kind: NetworkKind::FullyRecurrent,
+        inputs: 3,
+        hidden: 10,
+        outputs: 1,
+        activation: Activation::Tanh,
+        output_activation: Activation::Tanh,
+    };
+    let evolved: serde_json::Value = serde_json::from_str(EVOLVED).expect("valid bench data");
+    let evolved: Vec<f64> =
+        serde_json::from_value(evolved["parameters"].clone()).expect("a parameter vector");
+    assert_eq!(evolved.len(), 165);
+    let mut rng = stream(7, "bench", 0);
+    let random: Vec<f64> = (0..165)
+        .map(|_| rand::RngExt::random_range(&mut rng, -1.0..1.0))
+        .collect();
+    let starts = pole
+        .variation_space()
+        .sample(&mut stream(7, "bench", 1), 64);
+
+    let mut group = c.benchmark_group("double_pole_steps");
+    for (name, params) in [("evolved_165", &evolved), ("random_165", &random)] {
+        let steps = total_steps(&pole, spec, params, &starts);
+        group.throughput(Throughput::Elements(steps));
+        let mut scores = vec![0.0; starts.len()];
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                pole.episodes(&spec, black_box(params), black_box(&starts), &mut scores);
+                black_box(&scores);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, steps_per_second);
+criterion_main!(benches);

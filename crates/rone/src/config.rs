@@ -89,23 +89,32 @@ impl ProblemConfig {
         let (mut this, default) = match self {
             ProblemConfig::DoublePole(c) => (
                 serde_json::to_value(ProblemConfig::DoublePole(c.resolved())),
-                serde_json::to_value(ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))),
+                serde_json::to_value(ProblemConfig::DoublePole(DoublePoleConfig::for_variant(
+                    c.variant,
+                ))),
             ),
         };
-        if let (Ok(serde_json::Value::Object(this)), Ok(serde_json::Value::Object(default))) = (&mut this, &default) {
-            this.retain(|key, value| key == "name" || key == "variant" || default.get(key) != Some(value));
+        if let (Ok(serde_json::Value::Object(this)), Ok(serde_json::Value::Object(default))) =
+            (&mut this, &default)
+        {
+            this.retain(|key, value| {
+                key == "name" || key == "variant" || default.get(key) != Some(value)
+            });
         }
         this.unwrap_or(serde_json::Value::Null)
     }
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         match self {
-            ProblemConfig::DoublePole(c) => c.validate().map_err(|(key, value, expected)| ConfigError::Invalid {
-                origin: origin.into(),
-                key: format!("problem.{key}"),
-                value,
-                expected: expected.into(),
-            }),
+            ProblemConfig::DoublePole(c) => {
+                c.validate()
+                    .map_err(|(key, value, expected)| ConfigError::Invalid {
+                        origin: origin.into(),
+                        key: format!("problem.{key}"),
+                        value,
+                        expected: expected.into(),
+                    })
+            }
         }
     }
 }
@@ -179,7 +188,7 @@ pub struct MethodConfig {
     /// F in [0, 1]: the evaluation conditions change every round(1/F) generations,
     /// never for 0 (1).
     pub frequency: f64,
-    /// Episodes allowed, evaluation plus post-evaluation (1,000,000).
+    /// Episodes allowed, evaluation plus post-evaluation (2,000,000).
     pub budget: i64,
     /// Fresh test episodes of the chosen controller at the end, outside the budget (1000).
     pub test_episodes: i64,
@@ -187,7 +196,13 @@ pub struct MethodConfig {
 
 impl Default for MethodConfig {
     fn default() -> Self {
-        MethodConfig { nee: 20, nve: 200, frequency: 1.0, budget: 1_000_000, test_episodes: 1000 }
+        MethodConfig {
+            nee: 20,
+            nve: 200,
+            frequency: 1.0,
+            budget: 2_000_000,
+            test_episodes: 1000,
+        }
     }
 }
 
@@ -203,7 +218,10 @@ pub struct RunConfig {
 
 impl Default for RunConfig {
     fn default() -> Self {
-        RunConfig { seed: 1, threads: 0 }
+        RunConfig {
+            seed: 1,
+            threads: 0,
+        }
     }
 }
 
@@ -262,8 +280,13 @@ fn parse_value(value: &str) -> toml::Value {
 
 /// Applies one `section.key=value` override to `table`.
 fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ConfigError> {
-    let err = |message: &str| ConfigError::Override { text: text.into(), message: message.into() };
-    let (path, value) = text.split_once('=').ok_or_else(|| err("expected section.key=value"))?;
+    let err = |message: &str| ConfigError::Override {
+        text: text.into(),
+        message: message.into(),
+    };
+    let (path, value) = text
+        .split_once('=')
+        .ok_or_else(|| err("expected section.key=value"))?;
     let keys: Vec<&str> = path.trim().split('.').collect();
     if keys.len() < 2 || keys.iter().any(|k| k.is_empty()) {
         return Err(err("the key must be dotted, as in method.budget=200000"));
@@ -271,8 +294,12 @@ fn apply_override(table: &mut toml::Table, text: &str) -> Result<(), ConfigError
     let (last, sections) = keys.split_last().expect("at least two keys");
     let mut current = table;
     for section in sections {
-        let entry = current.entry(section.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        current = entry.as_table_mut().ok_or_else(|| err(&format!("`{section}` is not a section")))?;
+        let entry = current
+            .entry(section.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        current = entry
+            .as_table_mut()
+            .ok_or_else(|| err(&format!("`{section}` is not a section")))?;
     }
     current.insert(last.to_string(), parse_value(value.trim()));
     Ok(())
@@ -282,57 +309,94 @@ impl ExperimentFile {
     /// Parses the TOML `text` (from `origin`, named in errors) with `overrides` of the
     /// form `section.key=value` applied on top.
     pub fn parse(text: &str, origin: &str, overrides: &[String]) -> Result<Self, ConfigError> {
-        let mut table: toml::Table =
-            toml::from_str(text).map_err(|e| ConfigError::Syntax { origin: origin.into(), message: e.to_string() })?;
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Syntax {
+            origin: origin.into(),
+            message: e.to_string(),
+        })?;
         for text in overrides {
             apply_override(&mut table, text)?;
         }
         // The selecting keys are optional too.
         for (section, default) in [("problem", "double-pole"), ("algorithm", "xnes")] {
             if let Some(toml::Value::Table(t)) = table.get_mut(section) {
-                t.entry("name").or_insert_with(|| toml::Value::String(default.into()));
+                t.entry("name")
+                    .or_insert_with(|| toml::Value::String(default.into()));
             }
         }
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
             let path = e.path().to_string();
+            // toml appends the section path on a line of its own; the path is given already.
             let message = e.into_inner().to_string();
-            let message = message.trim().trim_end_matches('\n');
+            let message = message.lines().next().unwrap_or_default().trim();
             ConfigError::Schema {
                 origin: origin.into(),
-                message: if path == "." { message.to_string() } else { format!("in `{path}`: {message}") },
+                message: if path == "." {
+                    message.to_string()
+                } else {
+                    format!("in `{path}`: {message}")
+                },
             }
         })
     }
 
     /// Validates every value and fills in every default.
     pub fn resolve(&self, origin: &str) -> Result<Experiment, ConfigError> {
-        let invalid = |key: &str, value: &dyn std::fmt::Display, expected: &str| ConfigError::Invalid {
-            origin: origin.into(),
-            key: key.into(),
-            value: value.to_string(),
-            expected: expected.into(),
-        };
+        let invalid =
+            |key: &str, value: &dyn std::fmt::Display, expected: &str| ConfigError::Invalid {
+                origin: origin.into(),
+                key: key.into(),
+                value: value.to_string(),
+                expected: expected.into(),
+            };
         let m = &self.method;
         if m.nee < 1 {
-            return Err(invalid("method.nee", &m.nee, "at least 1 evaluation episode"));
+            return Err(invalid(
+                "method.nee",
+                &m.nee,
+                "at least 1 evaluation episode",
+            ));
         }
         if m.nve < 1 {
-            return Err(invalid("method.nve", &m.nve, "at least 1 post-evaluation episode"));
+            return Err(invalid(
+                "method.nve",
+                &m.nve,
+                "at least 1 post-evaluation episode",
+            ));
         }
         if !(0.0..=1.0).contains(&m.frequency) {
-            return Err(invalid("method.frequency", &m.frequency, "a frequency F in [0, 1]"));
+            return Err(invalid(
+                "method.frequency",
+                &m.frequency,
+                "a frequency F in [0, 1]",
+            ));
         }
         if m.budget < 1 {
-            return Err(invalid("method.budget", &m.budget, "a positive number of episodes"));
+            return Err(invalid(
+                "method.budget",
+                &m.budget,
+                "a positive number of episodes",
+            ));
         }
         if m.test_episodes < 0 {
-            return Err(invalid("method.test_episodes", &m.test_episodes, "0 or more episodes"));
+            return Err(invalid(
+                "method.test_episodes",
+                &m.test_episodes,
+                "0 or more episodes",
+            ));
         }
         if self.run.threads < 0 {
-            return Err(invalid("run.threads", &self.run.threads, "0 (one per core) or more"));
+            return Err(invalid(
+                "run.threads",
+                &self.run.threads,
+                "0 (one per core) or more",
+            ));
         }
         if self.controller.hidden < 1 {
-            return Err(invalid("controller.hidden", &self.controller.hidden, "at least 1 hidden neuron"));
+            return Err(invalid(
+                "controller.hidden",
+                &self.controller.hidden,
+                "at least 1 hidden neuron",
+            ));
         }
         self.problem.validate(origin)?;
         let problem = self.problem.resolved();
@@ -377,6 +441,14 @@ impl ExperimentFile {
                 Algorithm::Xnes { params, init_range }
             }
         };
+        let generation = (algorithm.population() * m.nee as usize + m.nve as usize) as i64;
+        if m.budget < generation {
+            return Err(invalid(
+                "method.budget",
+                &m.budget,
+                &format!("at least one generation's episodes, λ·NEE + NVE = {generation}"),
+            ));
+        }
         let threads = match self.run.threads {
             0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
             n => n as usize,
@@ -386,7 +458,10 @@ impl ExperimentFile {
             controller: self.controller.clone(),
             algorithm: algorithm.to_config(),
             method: m.clone(),
-            run: RunConfig { seed: self.run.seed, threads: threads as i64 },
+            run: RunConfig {
+                seed: self.run.seed,
+                threads: threads as i64,
+            },
         };
         Ok(Experiment {
             file,
@@ -420,7 +495,9 @@ impl Experiment {
         let mut rng = stream(self.seed, "init", 0);
         match &self.algorithm {
             Algorithm::Xnes { params, init_range } => {
-                let mean = (0..d).map(|_| init_range * rng.random_range(-1.0..=1.0)).collect();
+                let mean = (0..d)
+                    .map(|_| init_range * rng.random_range(-1.0..=1.0))
+                    .collect();
                 Box::new(Xnes::new(mean, params.clone()))
             }
         }
@@ -440,6 +517,13 @@ pub enum Algorithm {
 }
 
 impl Algorithm {
+    /// Candidates per generation.
+    pub fn population(&self) -> usize {
+        match self {
+            Algorithm::Xnes { params, .. } => params.population,
+        }
+    }
+
     /// The `[algorithm]` section with every value filled in.
     fn to_config(&self) -> AlgorithmConfig {
         match self {
@@ -480,7 +564,11 @@ mod tests {
         let e = Experiment::load(
             "[method]\nnee = 5\n",
             "t",
-            &["method.budget=200000".into(), "controller.kind=\"elman\"".into(), "method.frequency=0.1".into()],
+            &[
+                "method.budget=200000".into(),
+                "controller.kind=\"elman\"".into(),
+                "method.frequency=0.1".into(),
+            ],
         )
         .unwrap();
         assert_eq!((e.budget, e.nee, e.frequency), (200_000, 5, 0.1));
@@ -489,13 +577,18 @@ mod tests {
 
     fn error(text: &str, overrides: &[&str]) -> String {
         let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-        Experiment::load(text, "exp.toml", &overrides).unwrap_err().to_string()
+        Experiment::load(text, "exp.toml", &overrides)
+            .unwrap_err()
+            .to_string()
     }
 
     #[test]
     fn unknown_keys_are_named_with_the_allowed_ones() {
         let e = error("[method]\nnees = 3\n", &[]);
-        assert!(e.contains("exp.toml") && e.contains("nees") && e.contains("`nee`"), "{e}");
+        assert!(
+            e.contains("exp.toml") && e.contains("nees") && e.contains("`nee`"),
+            "{e}"
+        );
         let e = error("[problem]\nmass = 3\n", &[]);
         assert!(e.contains("mass") && e.contains("pole1_mass"), "{e}");
         let e = error("", &["runs.seed=3"]);
@@ -526,7 +619,10 @@ mod tests {
     fn description_keeps_only_non_defaults() {
         let e = Experiment::load("", "t", &["problem.pole1_mass=0.5".into()]).unwrap();
         let d = e.file.problem.description();
-        assert_eq!(d, serde_json::json!({"name": "double-pole", "variant": "extended", "pole1_mass": 0.5}));
+        assert_eq!(
+            d,
+            serde_json::json!({"name": "double-pole", "variant": "extended", "pole1_mass": 0.5})
+        );
         let back: ProblemConfig = serde_json::from_value(d).unwrap();
         assert_eq!(back.resolved(), e.file.problem);
     }

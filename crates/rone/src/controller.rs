@@ -77,16 +77,23 @@ impl ControllerFile {
     /// parameter vector fits the network.
     pub fn read(path: &Path) -> Result<(Self, ProblemConfig), ControllerError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ControllerError::Read { path: name.clone(), source })?;
-        let format = |message: String| ControllerError::Format { path: name.clone(), message };
-        let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| format(format!("invalid JSON: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|source| ControllerError::Read {
+            path: name.clone(),
+            source,
+        })?;
+        let format = |message: String| ControllerError::Format {
+            path: name.clone(),
+            message,
+        };
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format(format!("invalid JSON: {e}")))?;
         match value.get("format").and_then(|f| f.as_str()) {
             Some(FORMAT) => {}
             Some(other) => return Err(format(format!("its format is {other:?}"))),
             None => return Err(format("it has no \"format\" field".into())),
         }
-        let file: ControllerFile =
-            serde_path_to_error::deserialize(value).map_err(|e| format(format!("in `{}`: {}", e.path(), e.inner())))?;
+        let file: ControllerFile = serde_path_to_error::deserialize(value)
+            .map_err(|e| format(format!("in `{}`: {}", e.path(), e.inner())))?;
         let problem: ProblemConfig = serde_path_to_error::deserialize(file.problem.clone())
             .map_err(|e| format(format!("in `problem.{}`: {}", e.path(), e.inner())))?;
         let expected = file.network.parameter_count();
@@ -101,7 +108,9 @@ impl ControllerFile {
             )));
         }
         let built = problem.build();
-        if (built.observation_size(), built.action_size()) != (file.network.inputs, file.network.outputs) {
+        if (built.observation_size(), built.action_size())
+            != (file.network.inputs, file.network.outputs)
+        {
             return Err(format(format!(
                 "its network has {} inputs and {} outputs, but the problem has {} and {}",
                 file.network.inputs,

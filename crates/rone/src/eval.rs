@@ -59,7 +59,11 @@ impl Evaluator {
     /// An evaluator on `threads` threads (1: serial, on the calling thread).
     pub fn new(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
         let pool = if threads > 1 {
-            Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build()?)
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()?,
+            )
         } else {
             None
         };
@@ -81,7 +85,12 @@ impl Evaluator {
         }
         let run_block = |genome: usize, block: usize, out: &mut [f64]| {
             let start = block * BLOCK;
-            problem.episodes(spec, &population[genome], &conditions[start..start + out.len()], out);
+            problem.episodes(
+                spec,
+                &population[genome],
+                &conditions[start..start + out.len()],
+                out,
+            );
         };
         match &self.pool {
             None => {
@@ -92,9 +101,14 @@ impl Evaluator {
                 }
             }
             Some(pool) => pool.install(|| {
-                scores.par_chunks_mut(columns).enumerate().for_each(|(genome, row)| {
-                    row.par_chunks_mut(BLOCK).enumerate().for_each(|(block, out)| run_block(genome, block, out));
-                });
+                scores
+                    .par_chunks_mut(columns)
+                    .enumerate()
+                    .for_each(|(genome, row)| {
+                        row.par_chunks_mut(BLOCK)
+                            .enumerate()
+                            .for_each(|(block, out)| run_block(genome, block, out));
+                    });
             }),
         }
         Returns { columns, scores }

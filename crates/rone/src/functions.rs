@@ -27,7 +27,11 @@ impl Function {
                 .iter()
                 .enumerate()
                 .map(|(i, v)| {
-                    let exponent = if n > 1 { 6.0 * i as f64 / (n - 1) as f64 } else { 0.0 };
+                    let exponent = if n > 1 {
+                        6.0 * i as f64 / (n - 1) as f64
+                    } else {
+                        0.0
+                    };
                     10f64.powf(exponent) * v * v
                 })
                 .sum(),
@@ -37,7 +41,9 @@ impl Function {
                 .sum(),
             Function::Rastrigin => {
                 10.0 * n as f64
-                    + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
+                    + x.iter()
+                        .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
+                        .sum::<f64>()
             }
         }
     }
@@ -54,5 +60,52 @@ mod tests {
         assert_eq!(Function::Rosenbrock.value(&[1.0; 5]), 0.0);
         assert_eq!(Function::Rosenbrock.value(&[0.0, 0.0]), 1.0);
         assert!(Function::Rastrigin.value(&[0.0; 3]).abs() < 1e-12);
+    }
+}
+
+/// How one minimisation run went.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Minimisation {
+    /// Function evaluations until the best value first reached the target, if it did.
+    pub evaluations_to_target: Option<u64>,
+    /// Function evaluations spent.
+    pub evaluations: u64,
+    /// The best value found.
+    pub best_value: f64,
+}
+
+/// Minimises `function` with `optimizer` (which maximises, so it is told `−f`), drawing
+/// the samples of generation g from `rng(g)`, until the best value is at most `target` or
+/// `max_evaluations` are spent (a generation is counted whole).
+pub fn minimise(
+    optimizer: &mut dyn crate::optim::Optimizer,
+    function: Function,
+    target: f64,
+    max_evaluations: u64,
+    mut rng: impl FnMut(u64) -> crate::seed::Rng,
+) -> Minimisation {
+    let mut evaluations = 0;
+    let mut best_value = f64::INFINITY;
+    let mut generation = 0;
+    while evaluations < max_evaluations {
+        let population = optimizer.ask(&mut rng(generation));
+        let values: Vec<f64> = population.iter().map(|x| function.value(x)).collect();
+        evaluations += population.len() as u64;
+        best_value = values.iter().copied().fold(best_value, f64::min);
+        let fitness: Vec<f64> = values.iter().map(|v| -v).collect();
+        optimizer.tell(&fitness);
+        if best_value <= target {
+            return Minimisation {
+                evaluations_to_target: Some(evaluations),
+                evaluations,
+                best_value,
+            };
+        }
+        generation += 1;
+    }
+    Minimisation {
+        evaluations_to_target: None,
+        evaluations,
+        best_value,
     }
 }

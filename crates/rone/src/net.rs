@@ -122,9 +122,18 @@ impl<'p> Network<'p> {
     /// # Panics
     /// If `params` has the wrong length: that is a programming error, not bad input.
     pub fn new(spec: NetworkSpec, params: &'p [f64]) -> Self {
-        assert_eq!(params.len(), spec.parameter_count(), "parameter vector of the wrong length");
+        assert_eq!(
+            params.len(),
+            spec.parameter_count(),
+            "parameter vector of the wrong length"
+        );
         let units = spec.hidden + spec.outputs;
-        Network { spec, params, state: vec![0.0; units], next: vec![0.0; units] }
+        Network {
+            spec,
+            params,
+            state: vec![0.0; units],
+            next: vec![0.0; units],
+        }
     }
 
     /// The network's shape.
@@ -139,16 +148,31 @@ impl<'p> Network<'p> {
 
     /// One step: reads `inputs` (length I) and returns the output activations (length O).
     pub fn step(&mut self, inputs: &[f64]) -> &[f64] {
-        let NetworkSpec { kind, inputs: n_in, hidden: h, outputs: o, .. } = self.spec;
+        let NetworkSpec {
+            kind,
+            inputs: n_in,
+            hidden: h,
+            outputs: o,
+            ..
+        } = self.spec;
         debug_assert_eq!(inputs.len(), n_in);
         let (biases, weights) = self.params.split_at(h + o);
         let (act, out_act) = (self.spec.activation, self.spec.output_activation);
         match kind {
             NetworkKind::FullyRecurrent => {
                 let stride = n_in + h + o;
-                for (j, (next, w)) in self.next.iter_mut().zip(weights.chunks_exact(stride)).enumerate() {
+                for (j, (next, w)) in self
+                    .next
+                    .iter_mut()
+                    .zip(weights.chunks_exact(stride))
+                    .enumerate()
+                {
                     let net = biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], &self.state);
-                    *next = if j < h { act.apply(net) } else { out_act.apply(net) };
+                    *next = if j < h {
+                        act.apply(net)
+                    } else {
+                        out_act.apply(net)
+                    };
                 }
                 std::mem::swap(&mut self.state, &mut self.next);
             }
@@ -156,10 +180,19 @@ impl<'p> Network<'p> {
                 let (w_hidden, w_out) = weights.split_at(h * (n_in + h));
                 let (prev_hidden, prev_out) = self.state.split_at(h);
                 let (next_hidden, next_out) = self.next.split_at_mut(h);
-                for (j, (next, w)) in next_hidden.iter_mut().zip(w_hidden.chunks_exact(n_in + h)).enumerate() {
-                    *next = act.apply(biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], prev_hidden));
+                for (j, (next, w)) in next_hidden
+                    .iter_mut()
+                    .zip(w_hidden.chunks_exact(n_in + h))
+                    .enumerate()
+                {
+                    *next = act
+                        .apply(biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], prev_hidden));
                 }
-                for (k, (next, w)) in next_out.iter_mut().zip(w_out.chunks_exact(h + o)).enumerate() {
+                for (k, (next, w)) in next_out
+                    .iter_mut()
+                    .zip(w_out.chunks_exact(h + o))
+                    .enumerate()
+                {
                     let net = biases[h + k] + dot(&w[..h], next_hidden) + dot(&w[h..], prev_out);
                     *next = out_act.apply(net);
                 }
@@ -168,7 +201,11 @@ impl<'p> Network<'p> {
             NetworkKind::FeedForward => {
                 let (w_hidden, w_out) = weights.split_at(h * n_in);
                 let (hidden, out) = self.state.split_at_mut(h);
-                for (j, (unit, w)) in hidden.iter_mut().zip(w_hidden.chunks_exact(n_in)).enumerate() {
+                for (j, (unit, w)) in hidden
+                    .iter_mut()
+                    .zip(w_hidden.chunks_exact(n_in))
+                    .enumerate()
+                {
                     *unit = act.apply(biases[j] + dot(w, inputs));
                 }
                 for (k, (unit, w)) in out.iter_mut().zip(w_out.chunks_exact(h)).enumerate() {
@@ -197,9 +234,15 @@ mod tests {
 
     #[test]
     fn parameter_counts_match_the_paper() {
-        assert_eq!(spec(NetworkKind::FeedForward, 3, 10, 1).parameter_count(), 51);
+        assert_eq!(
+            spec(NetworkKind::FeedForward, 3, 10, 1).parameter_count(),
+            51
+        );
         assert_eq!(spec(NetworkKind::Elman, 3, 10, 1).parameter_count(), 152);
-        assert_eq!(spec(NetworkKind::FullyRecurrent, 3, 10, 1).parameter_count(), 165);
+        assert_eq!(
+            spec(NetworkKind::FullyRecurrent, 3, 10, 1).parameter_count(),
+            165
+        );
     }
 
     // The hand computations below use a 1-input, 2-hidden, 1-output network.
@@ -221,7 +264,9 @@ mod tests {
     #[test]
     fn elman_by_hand() {
         // biases h1 h2 o; h1←x,h1',h2'; h2←x,h1',h2'; o←h1,h2,o'
-        let p = [0.1, -0.2, 0.3, 0.4, 0.5, -0.6, -0.7, 0.8, 0.9, 1.0, -1.1, 1.2];
+        let p = [
+            0.1, -0.2, 0.3, 0.4, 0.5, -0.6, -0.7, 0.8, 0.9, 1.0, -1.1, 1.2,
+        ];
         let mut net = Network::new(spec(NetworkKind::Elman, 1, 2, 1), &p);
         let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
         for x in X {
@@ -236,7 +281,9 @@ mod tests {
     #[test]
     fn fully_recurrent_by_hand_and_reset() {
         // biases h1 h2 o; each of h1, h2, o ← x, h1', h2', o'
-        let p = [0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, -0.7, 0.8, 0.9, -1.0, 1.1, -1.2, 1.3, 0.2];
+        let p = [
+            0.1, -0.2, 0.3, 0.4, 0.5, -0.6, 0.7, -0.7, 0.8, 0.9, -1.0, 1.1, -1.2, 1.3, 0.2,
+        ];
         let mut net = Network::new(spec(NetworkKind::FullyRecurrent, 1, 2, 1), &p);
         let run = |net: &mut Network| {
             let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);

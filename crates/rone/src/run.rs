@@ -10,6 +10,7 @@ use crate::config::Experiment;
 use crate::controller::{ControllerFile, FORMAT};
 use crate::eval::{Evaluator, mean};
 use crate::optim::shaping::ranking;
+use crate::problems::Problem;
 use crate::schedule::{Budget, Schedule};
 use crate::seed::stream;
 use serde::Serialize;
@@ -29,16 +30,10 @@ pub enum RunError {
         source: std::io::Error,
     },
     /// The output folder exists and overwriting was not asked for.
-    #[error("{0}: the run folder already exists (choose another --out, or --force to overwrite it)")]
+    #[error(
+        "{0}: the run folder already exists (choose another --out, or --force to overwrite it)"
+    )]
     Exists(PathBuf),
-    /// The budget cannot pay for one generation.
-    #[error("method.budget = {budget} is smaller than one generation ({needed} episodes: λ·NEE + NVE)")]
-    BudgetTooSmall {
-        /// The budget.
-        budget: u64,
-        /// The episodes of one generation.
-        needed: u64,
-    },
     /// The thread pool could not be built.
     #[error("cannot start {threads} evaluation threads: {message}")]
     Threads {
@@ -140,7 +135,10 @@ impl Observer for () {
 }
 
 fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
-    move |source| RunError::Io { path: path.to_path_buf(), source }
+    move |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 /// Writes `contents` to `path` through a temporary file, so a reader never sees half.
@@ -162,13 +160,34 @@ pub fn create_run_folder(out: &Path, force: bool) -> Result<(), RunError> {
 }
 
 /// Runs `experiment`, writing its outputs into the existing folder `out`.
-pub fn run(experiment: &Experiment, out: &Path, observer: &mut dyn Observer) -> Result<Summary, RunError> {
+pub fn run(
+    experiment: &Experiment,
+    out: &Path,
+    observer: &mut dyn Observer,
+) -> Result<Summary, RunError> {
+    run_on(
+        experiment,
+        experiment.file.problem.build().as_ref(),
+        out,
+        observer,
+    )
+}
+
+/// Runs `experiment` on `problem` (the experiment's own problem, or one that wraps it to
+/// watch the episodes), writing its outputs into the existing folder `out`.
+pub fn run_on(
+    experiment: &Experiment,
+    problem: &dyn Problem,
+    out: &Path,
+    observer: &mut dyn Observer,
+) -> Result<Summary, RunError> {
     let started = Instant::now();
-    let problem = experiment.file.problem.build();
     let spec = experiment.network;
     let mut optimizer = experiment.optimizer();
-    let evaluator = Evaluator::new(experiment.threads)
-        .map_err(|e| RunError::Threads { threads: experiment.threads, message: e.to_string() })?;
+    let evaluator = Evaluator::new(experiment.threads).map_err(|e| RunError::Threads {
+        threads: experiment.threads,
+        message: e.to_string(),
+    })?;
     let schedule = Schedule::new(
         experiment.seed,
         problem.variation_space().clone(),
@@ -181,9 +200,13 @@ pub fn run(experiment: &Experiment, out: &Path, observer: &mut dyn Observer) -> 
 
     write_atomically(&out.join("config.toml"), &experiment.to_toml())?;
     let csv_path = out.join("generations.csv");
-    let mut csv = std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(io_error(&csv_path))?);
-    writeln!(csv, "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size")
-        .map_err(io_error(&csv_path))?;
+    let mut csv =
+        std::io::BufWriter::new(std::fs::File::create(&csv_path).map_err(io_error(&csv_path))?);
+    writeln!(
+        csv,
+        "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size"
+    )
+    .map_err(io_error(&csv_path))?;
 
     let mut best: Option<ControllerFile> = None;
     let mut generation = 0u64;
@@ -193,22 +216,24 @@ pub fn run(experiment: &Experiment, out: &Path, observer: &mut dyn Observer) -> 
         let population = optimizer.ask(&mut stream(experiment.seed, "ask", generation));
         let cost = (population.len() * experiment.nee + experiment.nve) as u64;
         if !budget.fits(cost) {
-            if generation == 0 {
-                return Err(RunError::BudgetTooSmall { budget: budget.limit(), needed: cost });
-            }
             break;
         }
         if schedule.epoch(generation) != epoch {
             epoch = schedule.epoch(generation);
             matrix = schedule.evaluation_matrix(generation);
         }
-        let returns = evaluator.evaluate(problem.as_ref(), &spec, &population, &matrix);
+        let returns = evaluator.evaluate(problem, &spec, &population, &matrix);
         budget.charge(returns.episodes());
         let fitness = returns.means();
         optimizer.tell(&fitness);
 
         let champion = ranking(&fitness)[0];
-        let post = evaluator.evaluate(problem.as_ref(), &spec, &population[champion..=champion], &post_matrix);
+        let post = evaluator.evaluate(
+            problem,
+            &spec,
+            &population[champion..=champion],
+            &post_matrix,
+        );
         budget.charge(post.episodes());
         let performance = mean(post.row(0));
         if best.as_ref().is_none_or(|b| performance > b.performance) {
@@ -252,10 +277,15 @@ pub fn run(experiment: &Experiment, out: &Path, observer: &mut dyn Observer) -> 
         generation += 1;
     }
 
-    let best = best.expect("the first generation always fits, so a best exists");
+    let best = best.expect("validation guarantees that the first generation fits in the budget");
     let test = (experiment.test_episodes > 0).then(|| {
         let matrix = schedule.test_matrix(experiment.test_episodes);
-        let scores = evaluator.evaluate(problem.as_ref(), &spec, std::slice::from_ref(&best.parameters), &matrix);
+        let scores = evaluator.evaluate(
+            problem,
+            &spec,
+            std::slice::from_ref(&best.parameters),
+            &matrix,
+        );
         ScoreSummary::of(scores.row(0))
     });
     let summary = Summary {

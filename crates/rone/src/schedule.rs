@@ -30,7 +30,13 @@ impl Schedule {
     /// the experiment's validation).
     pub fn new(seed: u64, space: VariationSpace, nee: usize, nve: usize, frequency: f64) -> Self {
         let period = (frequency > 0.0).then(|| (1.0 / frequency).round().max(1.0) as u64);
-        Schedule { seed, space, nee, nve, period }
+        Schedule {
+            seed,
+            space,
+            nee,
+            nve,
+            period,
+        }
     }
 
     /// G, the number of generations an evaluation matrix is kept; `None` when F = 0.
@@ -51,12 +57,14 @@ impl Schedule {
 
     /// The fixed post-evaluation matrix (NVE rows).
     pub fn post_evaluation_matrix(&self) -> Vec<Conditions> {
-        self.space.sample(&mut stream(self.seed, "pevm", 0), self.nve)
+        self.space
+            .sample(&mut stream(self.seed, "pevm", 0), self.nve)
     }
 
     /// The test set of `episodes` fresh conditions, independent of every other matrix.
     pub fn test_matrix(&self, episodes: usize) -> Vec<Conditions> {
-        self.space.sample(&mut stream(self.seed, "test", 0), episodes)
+        self.space
+            .sample(&mut stream(self.seed, "test", 0), episodes)
     }
 }
 
@@ -101,7 +109,11 @@ mod tests {
 
     fn space() -> VariationSpace {
         VariationSpace {
-            parameters: vec![Parameter { name: "x".into(), low: -1.0, high: 1.0 }],
+            parameters: vec![Parameter {
+                name: "x".into(),
+                low: -1.0,
+                high: 1.0,
+            }],
         }
     }
 
@@ -135,7 +147,10 @@ mod tests {
         assert_eq!(pevm, schedule.post_evaluation_matrix());
         for g in 0..200 {
             for row in schedule.evaluation_matrix(g) {
-                assert!(!pevm.contains(&row), "generation {g} shares a row with the PEVM");
+                assert!(
+                    !pevm.contains(&row),
+                    "generation {g} shares a row with the PEVM"
+                );
             }
         }
         let test = schedule.test_matrix(1000);

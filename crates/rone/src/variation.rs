@@ -74,8 +74,16 @@ mod tests {
     fn samples_stay_in_their_ranges() {
         let space = VariationSpace {
             parameters: vec![
-                Parameter { name: "a".into(), low: -2.0, high: 2.0 },
-                Parameter { name: "b".into(), low: 5.0, high: 6.0 },
+                Parameter {
+                    name: "a".into(),
+                    low: -2.0,
+                    high: 2.0,
+                },
+                Parameter {
+                    name: "b".into(),
+                    low: 5.0,
+                    high: 6.0,
+                },
             ],
         };
         let rows = space.sample(&mut stream(3, "test", 0), 1000);
@@ -85,6 +93,9 @@ mod tests {
             assert!((5.0..6.0).contains(&row.values[1]));
         }
         let mean_a = rows.iter().map(|r| r.values[0]).sum::<f64>() / 1000.0;
-        assert!(mean_a.abs() < 0.2, "uniform on [-2, 2] has mean 0, got {mean_a}");
+        assert!(
+            mean_a.abs() < 0.2,
+            "uniform on [-2, 2] has mean 0, got {mean_a}"
+        );
     }
 }

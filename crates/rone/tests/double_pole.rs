@@ -24,24 +24,41 @@ struct Row {
 }
 
 fn field<'a>(line: &'a str, key: &str) -> &'a str {
-    let start = line.find(&format!(" {key}=")).map(|i| i + key.len() + 2).or_else(|| line.strip_prefix(&format!("{key}=")).map(|_| key.len() + 1));
+    let start = line
+        .find(&format!(" {key}="))
+        .map(|i| i + key.len() + 2)
+        .or_else(|| line.strip_prefix(&format!("{key}=")).map(|_| key.len() + 1));
     let rest = &line[start.unwrap_or_else(|| panic!("no {key} in {line}"))..];
     rest.split(' ').next().unwrap()
 }
 
 fn parse() -> Vec<(f64, Vec<Row>)> {
     let mut cases: Vec<(f64, Vec<Row>)> = Vec::new();
-    for line in REFERENCE.lines().filter(|l| !l.starts_with('#') && !l.trim().is_empty()) {
+    for line in REFERENCE
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+    {
         if let Some(rest) = line.strip_prefix("case ") {
             let action = rest.split_whitespace().nth(2).unwrap().parse().unwrap();
             cases.push((action, Vec::new()));
             continue;
         }
         let num = |k| field(line, k).parse::<f64>().unwrap();
-        let obs: Vec<f64> = field(line, "obs").trim_matches(|c| c == '(' || c == ')').split(',').map(|v| v.parse().unwrap()).collect();
+        let obs: Vec<f64> = field(line, "obs")
+            .trim_matches(|c| c == '(' || c == ')')
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
         cases.last_mut().unwrap().1.push(Row {
             t: field(line, "t").parse().unwrap(),
-            state: [num("x"), num("xd"), num("th1"), num("th1d"), num("th2"), num("th2d")],
+            state: [
+                num("x"),
+                num("xd"),
+                num("th1"),
+                num("th1d"),
+                num("th2"),
+                num("th2d"),
+            ],
             obs: [obs[0], obs[1], obs[2]],
             reward: field(line, "r").parse().unwrap(),
             done: field(line, "done") == "1",
@@ -65,7 +82,10 @@ fn matches_the_golden_trajectories() {
                 t += 1;
             }
             for (i, (got, want)) in state.iter().zip(&row.state).enumerate() {
-                assert!((got - want).abs() < 1e-8, "action {action} t={t} component {i}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() < 1e-8,
+                    "action {action} t={t} component {i}: {got} vs {want}"
+                );
             }
             let mut obs = [0.0; 3];
             pole.observe(&state, &mut obs);
@@ -105,9 +125,17 @@ fn episode_scores_balanced_steps_and_zero_on_the_failing_step() {
     assert_eq!((outcome.balanced, outcome.steps), (36, 37));
     assert_eq!(outcome.score, 0.036);
     // Through the Problem interface, from a condition row.
-    let conditions = Conditions { values: STARTS[0].to_vec(), episode_seed: 0 };
+    let conditions = Conditions {
+        values: STARTS[0].to_vec(),
+        episode_seed: 0,
+    };
     let mut scores = [0.0];
-    pole.episodes(&spec, &params, std::slice::from_ref(&conditions), &mut scores);
+    pole.episodes(
+        &spec,
+        &params,
+        std::slice::from_ref(&conditions),
+        &mut scores,
+    );
     assert_eq!(scores[0], 0.036);
 }
 
@@ -130,13 +158,23 @@ fn thresholds_and_non_finite_states_fail() {
 #[test]
 fn variants_set_the_second_pole_and_the_inputs() {
     let classic = DoublePoleConfig::for_variant(Variant::ClassicMarkov);
-    assert_eq!((classic.pole2_mass, classic.pole2_half_length, classic.velocity_inputs), (Some(0.01), Some(0.05), Some(true)));
+    assert_eq!(
+        (
+            classic.pole2_mass,
+            classic.pole2_half_length,
+            classic.velocity_inputs
+        ),
+        (Some(0.01), Some(0.05), Some(true))
+    );
     let pole = DoublePole::new(&classic);
     assert_eq!(pole.observation_size(), 6);
     let mut obs = [0.0; 6];
     pole.observe(&[0.48, 1.0, 0.052, -2.0, 0.104, 0.5], &mut obs);
     let want = [0.1, 0.5, 0.1, -1.0, 0.2, 0.25];
-    assert!(obs.iter().zip(want).all(|(o, w)| (o - w).abs() < 1e-7), "{obs:?}");
+    assert!(
+        obs.iter().zip(want).all(|(o, w)| (o - w).abs() < 1e-7),
+        "{obs:?}"
+    );
     let nonmarkov = DoublePole::new(&DoublePoleConfig::for_variant(Variant::ClassicNonmarkov));
     assert_eq!(nonmarkov.observation_size(), 3);
     assert_eq!(nonmarkov.variation_space().len(), 6);
@@ -144,7 +182,9 @@ fn variants_set_the_second_pole_and_the_inputs() {
     // from the same tilt of pole 1, the classic system falls at a different time.
     let (spec, params) = constant_controller(0.0);
     let mut net = Network::new(spec, &params);
-    let extended = DoublePole::new(&DoublePoleConfig::default()).run(&mut net, STARTS[0]).steps;
+    let extended = DoublePole::new(&DoublePoleConfig::default())
+        .run(&mut net, STARTS[0])
+        .steps;
     net.reset();
     let classic_steps = nonmarkov.run(&mut net, STARTS[0]).steps;
     assert_ne!(extended, classic_steps);
@@ -152,10 +192,17 @@ fn variants_set_the_second_pole_and_the_inputs() {
 
 #[test]
 fn paper_text_values_are_options() {
-    let text = DoublePoleConfig { pole1_mass: 0.5, theta1_range: 0.0472, ..DoublePoleConfig::default() };
+    let text = DoublePoleConfig {
+        pole1_mass: 0.5,
+        theta1_range: 0.0472,
+        ..DoublePoleConfig::default()
+    };
     let pole = DoublePole::new(&text);
     let theta1 = &pole.variation_space().parameters[2];
-    assert_eq!((theta1.name.as_str(), theta1.low, theta1.high), ("theta1", -0.0472, 0.0472));
+    assert_eq!(
+        (theta1.name.as_str(), theta1.low, theta1.high),
+        ("theta1", -0.0472, 0.0472)
+    );
     let mut a = STARTS[1];
     let mut b = STARTS[1];
     pole.step(&mut a, 0.5);

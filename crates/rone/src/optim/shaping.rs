@@ -15,9 +15,13 @@ pub fn ranking(fitness: &[f64]) -> Vec<usize> {
 /// They sum to 0.
 pub fn nes_utilities(lambda: usize) -> Vec<f64> {
     let top = (lambda as f64 / 2.0 + 1.0).ln();
-    let raw: Vec<f64> = (1..=lambda).map(|k| (top - (k as f64).ln()).max(0.0)).collect();
+    let raw: Vec<f64> = (1..=lambda)
+        .map(|k| (top - (k as f64).ln()).max(0.0))
+        .collect();
     let total: f64 = raw.iter().sum();
-    raw.iter().map(|r| r / total - 1.0 / lambda as f64).collect()
+    raw.iter()
+        .map(|r| r / total - 1.0 / lambda as f64)
+        .collect()
 }
 
 #[cfg(test)]

@@ -72,7 +72,14 @@ impl Xnes {
             b[i * d + i] = 1.0;
         }
         let utilities = nes_utilities(params.population);
-        Xnes { sigma: params.sigma0, params, mean, b, samples: Vec::new(), utilities }
+        Xnes {
+            sigma: params.sigma0,
+            params,
+            mean,
+            b,
+            samples: Vec::new(),
+            utilities,
+        }
     }
 
     fn dim(&self) -> usize {
@@ -93,7 +100,8 @@ impl Optimizer for Xnes {
                 (0..d)
                     .map(|i| {
                         let row = &self.b[i * d..(i + 1) * d];
-                        self.mean[i] + self.sigma * row.iter().zip(s).map(|(b, s)| b * s).sum::<f64>()
+                        self.mean[i]
+                            + self.sigma * row.iter().zip(s).map(|(b, s)| b * s).sum::<f64>()
                     })
                     .collect()
             })
@@ -101,7 +109,11 @@ impl Optimizer for Xnes {
     }
 
     fn tell(&mut self, fitness: &[f64]) {
-        assert_eq!(fitness.len(), self.samples.len(), "tell needs one fitness per candidate of the last ask");
+        assert_eq!(
+            fitness.len(),
+            self.samples.len(),
+            "tell needs one fitness per candidate of the last ask"
+        );
         let d = self.dim();
         // [A5.7] sort by fitness, best first; u_k goes to the k-th best
         let order = ranking(fitness);
@@ -134,7 +146,9 @@ impl Optimizer for Xnes {
         self.sigma *= (0.5 * self.params.eta_sigma * g_sigma).exp();
         // [A5.14] B ← B expm(η_B/2 · G_B); expm of a symmetric matrix by its eigenvectors
         let scale = 0.5 * self.params.eta_b;
-        let exponent = Mat::from_fn(d, d, |i, j| scale * (g_m[(i, j)] - if i == j { g_sigma } else { 0.0 }));
+        let exponent = Mat::from_fn(d, d, |i, j| {
+            scale * (g_m[(i, j)] - if i == j { g_sigma } else { 0.0 })
+        });
         if let Ok(eigen) = exponent.self_adjoint_eigen(Side::Lower) {
             let (u, values) = (eigen.U(), eigen.S().column_vector());
             let scaled = Mat::from_fn(d, d, |i, j| u[(i, j)] * values[j].exp());
@@ -181,7 +195,15 @@ mod tests {
         let mut xnes = Xnes::new(vec![1.0; d], XnesParams::defaults(d));
         for g in 0..50 {
             let pop = xnes.ask(&mut stream(1, "ask", g));
-            let fitness: Vec<f64> = pop.iter().map(|x| -x.iter().enumerate().map(|(i, v)| (i + 1) as f64 * v * v).sum::<f64>()).collect();
+            let fitness: Vec<f64> = pop
+                .iter()
+                .map(|x| {
+                    -x.iter()
+                        .enumerate()
+                        .map(|(i, v)| (i + 1) as f64 * v * v)
+                        .sum::<f64>()
+                })
+                .collect();
             xnes.tell(&fitness);
         }
         let b = Mat::from_fn(d, d, |i, j| xnes.b[i * d + j]);
@@ -192,7 +214,11 @@ mod tests {
     #[test]
     fn serialised_state_continues_identically() {
         let d = 4;
-        let sphere = |pop: &[Vec<f64>]| -> Vec<f64> { pop.iter().map(|x| -x.iter().map(|v| v * v).sum::<f64>()).collect() };
+        let sphere = |pop: &[Vec<f64>]| -> Vec<f64> {
+            pop.iter()
+                .map(|x| -x.iter().map(|v| v * v).sum::<f64>())
+                .collect()
+        };
         let mut a = Xnes::new(vec![0.5; d], XnesParams::defaults(d));
         for g in 0..10 {
             let pop = a.ask(&mut stream(2, "ask", g));
@@ -200,7 +226,10 @@ mod tests {
         }
         let mut b: Xnes = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
         for g in 10..20 {
-            let (pa, pb) = (a.ask(&mut stream(2, "ask", g)), b.ask(&mut stream(2, "ask", g)));
+            let (pa, pb) = (
+                a.ask(&mut stream(2, "ask", g)),
+                b.ask(&mut stream(2, "ask", g)),
+            );
             assert_eq!(pa, pb);
             a.tell(&sphere(&pa));
             b.tell(&sphere(&pb));

@@ -124,7 +124,11 @@ impl Default for DoublePoleConfig {
 impl DoublePoleConfig {
     /// The defaults of `variant`.
     pub fn for_variant(variant: Variant) -> Self {
-        DoublePoleConfig { variant, ..Self::default() }.resolved()
+        DoublePoleConfig {
+            variant,
+            ..Self::default()
+        }
+        .resolved()
     }
 
     /// The same configuration with the variant's values filled in.
@@ -132,8 +136,15 @@ impl DoublePoleConfig {
         let classic = self.variant != Variant::Extended;
         DoublePoleConfig {
             pole2_mass: Some(self.pole2_mass.unwrap_or(if classic { 0.01 } else { 0.05 })),
-            pole2_half_length: Some(self.pole2_half_length.unwrap_or(if classic { 0.05 } else { 0.25 })),
-            velocity_inputs: Some(self.velocity_inputs.unwrap_or(self.variant == Variant::ClassicMarkov)),
+            pole2_half_length: Some(self.pole2_half_length.unwrap_or(if classic {
+                0.05
+            } else {
+                0.25
+            })),
+            velocity_inputs: Some(
+                self.velocity_inputs
+                    .unwrap_or(self.variant == Variant::ClassicMarkov),
+            ),
             ..self.clone()
         }
     }
@@ -172,7 +183,11 @@ impl DoublePoleConfig {
             }
         }
         if !r.gravity.is_finite() {
-            return Err(("gravity", r.gravity.to_string(), "a finite number (−9.8 in the reference)"));
+            return Err((
+                "gravity",
+                r.gravity.to_string(),
+                "a finite number (−9.8 in the reference)",
+            ));
         }
         if r.substeps == 0 {
             return Err(("substeps", "0".into(), "at least 1"));
@@ -213,7 +228,10 @@ impl DoublePole {
     pub fn new(config: &DoublePoleConfig) -> Self {
         let config = config.resolved();
         let masses = [config.pole1_mass, config.pole2_mass.unwrap_or_default()];
-        let half_lengths = [config.pole1_half_length, config.pole2_half_length.unwrap_or_default()];
+        let half_lengths = [
+            config.pole1_half_length,
+            config.pole2_half_length.unwrap_or_default(),
+        ];
         let ranges = [
             ("x", config.x_range),
             ("x_dot", config.x_dot_range),
@@ -225,11 +243,21 @@ impl DoublePole {
         let space = VariationSpace {
             parameters: ranges
                 .iter()
-                .map(|&(name, r)| Parameter { name: name.into(), low: -r, high: r })
+                .map(|&(name, r)| Parameter {
+                    name: name.into(),
+                    low: -r,
+                    high: r,
+                })
                 .collect(),
         };
         let velocity_inputs = config.velocity_inputs.unwrap_or_default();
-        DoublePole { config, masses, half_lengths, velocity_inputs, space }
+        DoublePole {
+            config,
+            masses,
+            half_lengths,
+            velocity_inputs,
+            space,
+        }
     }
 
     /// The resolved configuration.
@@ -319,11 +347,19 @@ impl DoublePole {
             let action = network.step(obs)[0];
             self.step(&mut state, action);
             if self.failed(&state) {
-                return Outcome { balanced, steps: balanced + 1, score: f64::from(balanced) / f64::from(max_steps) };
+                return Outcome {
+                    balanced,
+                    steps: balanced + 1,
+                    score: f64::from(balanced) / f64::from(max_steps),
+                };
             }
             balanced += 1;
         }
-        Outcome { balanced, steps: balanced, score: 1.0 }
+        Outcome {
+            balanced,
+            steps: balanced,
+            score: 1.0,
+        }
     }
 }
 
@@ -342,6 +378,7 @@ impl Problem for DoublePole {
 
     fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64 {
         let v = &conditions.values;
-        self.run(network, [v[0], v[1], v[2], v[3], v[4], v[5]]).score
+        self.run(network, [v[0], v[1], v[2], v[3], v[4], v[5]])
+            .score
     }
 }

@@ -29,7 +29,13 @@ pub trait Problem: Sync {
     /// Runs one episode per condition for the genome `params` of shape `spec`, writing
     /// the scores into `scores` (same length as `conditions`). The default runs them one
     /// after the other; a problem may override it to run them in lockstep.
-    fn episodes(&self, spec: &NetworkSpec, params: &[f64], conditions: &[Conditions], scores: &mut [f64]) {
+    fn episodes(
+        &self,
+        spec: &NetworkSpec,
+        params: &[f64],
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) {
         let mut network = Network::new(*spec, params);
         for (score, condition) in scores.iter_mut().zip(conditions) {
             network.reset();

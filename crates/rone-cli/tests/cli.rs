@@ -1,0 +1,202 @@
+//! The `rone` binary end to end: a short run writes every output, `rone eval` reads its
+//! controller, and bad input ends with a clear message and a non-zero exit.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn rone(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_rone"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// A failure: non-zero exit, a message that contains every one of `needles`, no panic.
+fn fails_with(output: &Output, needles: &[&str]) {
+    let message = stderr(output);
+    assert!(
+        !output.status.success(),
+        "expected a failure, got success: {message}"
+    );
+    assert!(
+        !message.contains("panicked"),
+        "a panic instead of a message: {message}"
+    );
+    for needle in needles {
+        assert!(
+            message.contains(needle),
+            "{needle:?} missing from: {message}"
+        );
+    }
+}
+
+const SHORT: [&str; 6] = [
+    "--set",
+    "method.budget=6000",
+    "--set",
+    "method.nve=50",
+    "--set",
+    "method.test_episodes=100",
+];
+
+#[test]
+fn run_then_eval() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "run",
+        "--out",
+        "r",
+        "--quiet",
+        "--seed",
+        "3",
+        "--threads",
+        "2",
+    ];
+    args.extend(SHORT);
+    let output = rone(&args, dir.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let run = dir.path().join("r");
+    for file in [
+        "config.toml",
+        "generations.csv",
+        "best.json",
+        "summary.json",
+    ] {
+        assert!(run.join(file).is_file(), "{file} missing");
+    }
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("budget = 6000")
+            && config.contains("seed = 3")
+            && config.contains("eta_sigma"),
+        "{config}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["evaluations"].as_u64().unwrap() <= 6000);
+    assert_eq!(summary["test"]["episodes"], 100);
+
+    let output = rone(
+        &["eval", "r/best.json", "--episodes", "50", "--seed", "9"],
+        dir.path(),
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(report["episodes"], 50);
+    for key in ["performance", "std", "min", "max"] {
+        let value = report[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} missing"));
+        assert!((0.0..=1.0).contains(&value), "{key} = {value}");
+    }
+    // The same seed gives the same report; the thread count does not matter.
+    let again = rone(
+        &[
+            "eval",
+            "r/best.json",
+            "--episodes",
+            "50",
+            "--seed",
+            "9",
+            "--threads",
+            "1",
+        ],
+        dir.path(),
+    );
+    assert_eq!(output.stdout, again.stdout);
+
+    // An existing run folder is never overwritten unless asked.
+    let mut args = vec!["run", "--out", "r", "--quiet"];
+    args.extend(SHORT);
+    fails_with(
+        &rone(&args, dir.path()),
+        &["r", "already exists", "--force"],
+    );
+    args.push("--force");
+    assert!(rone(&args, dir.path()).status.success());
+}
+
+#[test]
+fn run_with_an_experiment_file_and_the_default_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("exp.toml"),
+        "[problem]\nvariant = \"classic-markov\"\n[method]\nbudget = 6000\nnve = 20\n",
+    )
+    .unwrap();
+    let output = rone(&["run", "exp.toml", "--quiet"], dir.path());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let best: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(dir.path().join("runs/exp-seed1/best.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(best["problem"]["variant"], "classic-markov");
+    assert_eq!(best["network"]["inputs"], 6);
+    // A second run picks a fresh numbered folder.
+    assert!(
+        rone(&["run", "exp.toml", "--quiet"], dir.path())
+            .status
+            .success()
+    );
+    assert!(dir.path().join("runs/exp-seed1-2/best.json").is_file());
+}
+
+#[test]
+fn bad_input_gets_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    fails_with(
+        &rone(&["run", "missing.toml"], p),
+        &["missing.toml", "cannot read"],
+    );
+    std::fs::write(p.join("typo.toml"), "[method]\nnees = 3\n").unwrap();
+    fails_with(
+        &rone(&["run", "typo.toml"], p),
+        &["typo.toml", "nees", "`nee`", "`budget`"],
+    );
+    std::fs::write(p.join("type.toml"), "[method]\nnee = \"many\"\n").unwrap();
+    fails_with(
+        &rone(&["run", "type.toml"], p),
+        &["type.toml", "method.nee"],
+    );
+    std::fs::write(p.join("syntax.toml"), "[method\n").unwrap();
+    fails_with(&rone(&["run", "syntax.toml"], p), &["syntax.toml", "TOML"]);
+    for (set, key) in [
+        ("method.nee=0", "method.nee"),
+        ("method.nve=0", "method.nve"),
+        ("method.budget=-1", "method.budget"),
+        ("method.budget=100", "method.budget"),
+        ("method.frequency=2", "method.frequency"),
+        ("algorithm.name=cma", "cma"),
+        ("problem.variant=long", "long"),
+    ] {
+        fails_with(&rone(&["run", "--set", set, "--out", "x"], p), &[key]);
+    }
+    assert!(
+        !p.join("x").exists(),
+        "a refused experiment must not leave a run folder"
+    );
+
+    std::fs::write(p.join("other.json"), r#"{"format": "something-else/2"}"#).unwrap();
+    fails_with(
+        &rone(&["eval", "other.json"], p),
+        &["other.json", "rone-controller/1", "something-else/2"],
+    );
+    fails_with(
+        &rone(&["eval", "nothing.json"], p),
+        &["nothing.json", "cannot read"],
+    );
+    let wrong_size = r#"{"format": "rone-controller/1", "problem": {"name": "double-pole"},
+        "network": {"kind": "fully-recurrent", "inputs": 3, "hidden": 10, "outputs": 1, "activation": "tanh", "output_activation": "tanh"},
+        "parameters": [0.1, 0.2], "performance": 0.5, "fitness": 0.5, "generation": 0, "evaluations": 0, "seed": 1}"#;
+    std::fs::write(p.join("short.json"), wrong_size).unwrap();
+    fails_with(
+        &rone(&["eval", "short.json"], p),
+        &["short.json", "2 parameters", "165"],
+    );
+}

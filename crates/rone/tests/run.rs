@@ -1,0 +1,215 @@
+//! The run loop through its public interface: the method's guarantees, the outputs, the
+//! budget, and determinism across thread counts.
+
+use rone::config::Experiment;
+use rone::net::{Network, NetworkSpec};
+use rone::problems::Problem;
+use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
+use rone::run::{run, run_on};
+use rone::variation::{Conditions, VariationSpace};
+use std::sync::Mutex;
+
+/// The double pole, recording every block of episodes it is asked for.
+struct Recorder {
+    inner: DoublePole,
+    calls: Mutex<Vec<(Vec<f64>, Vec<Conditions>)>>,
+}
+
+impl Problem for Recorder {
+    fn variation_space(&self) -> &VariationSpace {
+        self.inner.variation_space()
+    }
+    fn observation_size(&self) -> usize {
+        self.inner.observation_size()
+    }
+    fn action_size(&self) -> usize {
+        self.inner.action_size()
+    }
+    fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64 {
+        self.inner.episode(network, conditions)
+    }
+    fn episodes(
+        &self,
+        spec: &NetworkSpec,
+        params: &[f64],
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) {
+        self.calls
+            .lock()
+            .unwrap()
+            .push((params.to_vec(), conditions.to_vec()));
+        self.inner.episodes(spec, params, conditions, scores);
+    }
+}
+
+fn experiment(overrides: &[&str]) -> Experiment {
+    let overrides: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+    Experiment::load("", "test", &overrides).unwrap()
+}
+
+#[test]
+fn the_method_holds_in_a_real_run() {
+    // NEE 5 and NVE 7 are below the evaluator's block of 16, so each call is one genome's
+    // whole matrix and the two kinds are told apart by their length.
+    let e = experiment(&[
+        "method.nee=5",
+        "method.nve=7",
+        "method.frequency=0.25",
+        "method.test_episodes=0",
+        "method.budget=3000",
+        "controller.hidden=3",
+        "run.threads=1",
+    ]);
+    let lambda = e.algorithm.population();
+    let generation_cost = (lambda * 5 + 7) as u64;
+    let dir = tempfile::tempdir().unwrap();
+    let recorder = Recorder {
+        inner: DoublePole::new(&DoublePoleConfig::default()),
+        calls: Mutex::new(Vec::new()),
+    };
+    let summary = run_on(&e, &recorder, dir.path(), &mut ()).unwrap();
+    let calls = recorder.calls.into_inner().unwrap();
+
+    // The budget counts exactly the episodes run, and a generation never overruns it.
+    let episodes: u64 = calls.iter().map(|(_, c)| c.len() as u64).sum();
+    assert_eq!(summary.evaluations, episodes);
+    assert_eq!(summary.generations, 3000 / generation_cost);
+    assert!(summary.evaluations <= 3000 && 3000 - summary.evaluations < generation_cost);
+
+    // Each generation: λ evaluation calls on one shared matrix, then one post-evaluation.
+    let per_generation = lambda + 1;
+    assert_eq!(
+        calls.len() as u64,
+        summary.generations * per_generation as u64
+    );
+    let mut matrices = Vec::new();
+    let pevm = &calls[lambda].1;
+    for (g, generation) in calls.chunks(per_generation).enumerate() {
+        let (evaluations, post) = generation.split_at(lambda);
+        let evm = &evaluations[0].1;
+        assert_eq!(evm.len(), 5);
+        assert!(
+            evaluations.iter().all(|(_, c)| c == evm),
+            "generation {g}: candidates saw different conditions"
+        );
+        assert_eq!(
+            &post[0].1, pevm,
+            "generation {g}: the post-evaluation matrix changed"
+        );
+        // The post-evaluated genome is one of the generation's candidates.
+        assert!(evaluations.iter().any(|(p, _)| *p == post[0].0));
+        assert!(
+            evm.iter().all(|row| !pevm.contains(row)),
+            "generation {g} shares a row with the PEVM"
+        );
+        matrices.push(evm.clone());
+    }
+    // F = 0.25: a new matrix exactly every 4 generations.
+    for g in 1..matrices.len() {
+        assert_eq!(matrices[g] != matrices[g - 1], g % 4 == 0, "generation {g}");
+    }
+
+    // The outputs agree with what ran.
+    let csv = std::fs::read_to_string(dir.path().join("generations.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        rows[0],
+        "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size"
+    );
+    assert_eq!(rows.len() as u64, summary.generations + 1);
+    let last: Vec<f64> = rows
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[1] as u64, summary.evaluations);
+    assert_eq!(last[5], summary.best_performance);
+    let best: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("best.json")).unwrap())
+            .unwrap();
+    assert_eq!(best["format"], "rone-controller/1");
+    assert_eq!(
+        best["performance"].as_f64().unwrap(),
+        summary.best_performance
+    );
+    assert_eq!(
+        best["parameters"].as_array().unwrap().len(),
+        e.network.parameter_count()
+    );
+    // best.json holds the best post-evaluated genome, and its performance is its PEVM mean.
+    let params: Vec<f64> = serde_json::from_value(best["parameters"].clone()).unwrap();
+    let mut scores = vec![0.0; pevm.len()];
+    DoublePole::new(&DoublePoleConfig::default()).episodes(&e.network, &params, pevm, &mut scores);
+    assert_eq!(
+        scores.iter().sum::<f64>() / scores.len() as f64,
+        summary.best_performance
+    );
+    let config = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
+    assert_eq!(Experiment::load(&config, "config.toml", &[]).unwrap(), e);
+    assert!(dir.path().join("summary.json").exists());
+}
+
+#[test]
+fn same_seed_same_best_on_one_and_two_threads() {
+    let outputs: Vec<(String, String)> = [1, 2]
+        .iter()
+        .map(|threads| {
+            let e = experiment(&[
+                "method.budget=20000",
+                "method.nee=10",
+                "method.nve=50",
+                &format!("run.threads={threads}"),
+            ]);
+            let dir = tempfile::tempdir().unwrap();
+            let summary = run(&e, dir.path(), &mut ()).unwrap();
+            assert_eq!(summary.threads, *threads);
+            let read = |name| std::fs::read_to_string(dir.path().join(name)).unwrap();
+            (read("best.json"), read("generations.csv"))
+        })
+        .collect();
+    assert_eq!(
+        outputs[0].0, outputs[1].0,
+        "best.json differs between 1 and 2 threads"
+    );
+    assert_eq!(
+        outputs[0].1, outputs[1].1,
+        "generations.csv differs between 1 and 2 threads"
+    );
+    // And a different seed gives a different run.
+    let e = experiment(&[
+        "method.budget=20000",
+        "method.nee=10",
+        "method.nve=50",
+        "run.seed=2",
+    ]);
+    let dir = tempfile::tempdir().unwrap();
+    run(&e, dir.path(), &mut ()).unwrap();
+    assert_ne!(
+        std::fs::read_to_string(dir.path().join("best.json")).unwrap(),
+        outputs[0].0
+    );
+}
+
+#[test]
+fn evolution_improves_on_the_first_generation() {
+    let e = experiment(&["method.budget=150000", "run.threads=2"]);
+    let dir = tempfile::tempdir().unwrap();
+    let summary = run(&e, dir.path(), &mut ()).unwrap();
+    let csv = std::fs::read_to_string(dir.path().join("generations.csv")).unwrap();
+    let first: f64 = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(4)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        summary.best_performance > first + 0.02,
+        "no progress: {first} → {}",
+        summary.best_performance
+    );
+}
