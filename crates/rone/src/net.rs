@@ -107,12 +107,23 @@ pub struct Network<'p> {
     state: Vec<f64>,
     /// Scratch for the synchronous update.
     next: Vec<f64>,
+    /// Fully recurrent only: the weights regrouped by sender (for each sender, its
+    /// weights to every receiver), so that a step reads them in order.
+    by_sender: Vec<f64>,
 }
 
 /// The dot product of `weights` with `values`.
 #[inline]
 fn dot(weights: &[f64], values: &[f64]) -> f64 {
     weights.iter().zip(values).map(|(w, v)| w * v).sum()
+}
+
+/// `acc += scale · column`, element by element.
+#[inline]
+fn add_scaled(acc: &mut [f64], column: &[f64], scale: f64) {
+    for (a, w) in acc.iter_mut().zip(column) {
+        *a += w * scale;
+    }
 }
 
 impl<'p> Network<'p> {
@@ -128,11 +139,21 @@ impl<'p> Network<'p> {
             "parameter vector of the wrong length"
         );
         let units = spec.hidden + spec.outputs;
+        let by_sender = match spec.kind {
+            NetworkKind::FullyRecurrent => {
+                let (senders, weights) = (spec.inputs + units, &params[units..]);
+                (0..senders * units)
+                    .map(|i| weights[(i % units) * senders + i / units])
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
         Network {
             spec,
             params,
             state: vec![0.0; units],
             next: vec![0.0; units],
+            by_sender,
         }
     }
 
@@ -160,20 +181,22 @@ impl<'p> Network<'p> {
         let (act, out_act) = (self.spec.activation, self.spec.output_activation);
         match kind {
             NetworkKind::FullyRecurrent => {
-                let stride = n_in + h + o;
-                for (j, (next, w)) in self
-                    .next
-                    .iter_mut()
-                    .zip(weights.chunks_exact(stride))
-                    .enumerate()
-                {
-                    let net = biases[j] + dot(&w[..n_in], inputs) + dot(&w[n_in..], &self.state);
-                    *next = if j < h {
-                        act.apply(net)
-                    } else {
-                        out_act.apply(net)
-                    };
+                // All receivers accumulate together, sender by sender: each net input is
+                // still summed in sender order, but the receivers' sums are independent
+                // chains the processor can overlap.
+                let units = h + o;
+                let next = &mut self.next[..units];
+                next.copy_from_slice(biases);
+                let (from_inputs, from_units) = self.by_sender.split_at(n_in * units);
+                for (column, &value) in from_inputs.chunks_exact(units).zip(inputs) {
+                    add_scaled(next, column, value);
                 }
+                for (column, &value) in from_units.chunks_exact(units).zip(&self.state) {
+                    add_scaled(next, column, value);
+                }
+                let (hidden, out) = self.next.split_at_mut(h);
+                hidden.iter_mut().for_each(|u| *u = act.apply(*u));
+                out.iter_mut().for_each(|u| *u = out_act.apply(*u));
                 std::mem::swap(&mut self.state, &mut self.next);
             }
             NetworkKind::Elman => {

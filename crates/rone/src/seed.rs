@@ -64,8 +64,9 @@ mod tests {
     #[test]
     fn stream_values_are_pinned() {
         // Changing the derivation silently would change every published run; this pins it.
-        let value = stream(42, "evm", 3).next_u64();
-        assert_eq!(value, stream(42, "evm", 3).next_u64());
+        let mut rng = stream(42, "evm", 3);
+        assert_eq!(rng.next_u64(), 0x53E5_672E_D40B_268B);
+        assert_eq!(rng.next_u64(), 0x0A03_B8D6_78B2_F7C6);
         assert_eq!(fnv1a(b""), 0xCBF2_9CE4_8422_2325);
         assert_eq!(fnv1a(b"a"), 0xAF63_DC4C_8601_EC8C);
     }
