@@ -25,29 +25,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Evolve a controller: runs an experiment file, or the embedded default without one.
-    Run {
-        /// The experiment file (TOML); without it, the embedded default
-        /// (examples/default.toml).
-        experiment: Option<PathBuf>,
-        /// The run folder to create (default: runs/<experiment>-seed<N>, numbered if taken).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The master seed (the same as --set run.seed=N).
-        #[arg(long)]
-        seed: Option<u64>,
-        /// Evaluation threads, 0 = one per core (the same as --set run.threads=N).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Overrides a key of the experiment file, e.g. --set method.budget=200000.
-        #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
-        overrides: Vec<String>,
-        /// No progress bar.
-        #[arg(long, short)]
-        quiet: bool,
-        /// Replace the run folder if it exists.
-        #[arg(long)]
-        force: bool,
-    },
+    Run(RunArgs),
     /// Post-evaluate a saved controller on fresh conditions of its problem; prints JSON.
     Eval {
         /// A controller file (rone-controller/1), such as a run's best.json.
@@ -62,6 +40,32 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+}
+
+/// The arguments of `rone run`.
+#[derive(clap::Args)]
+struct RunArgs {
+    /// The experiment file (TOML); without it, the embedded default
+    /// (examples/default.toml).
+    experiment: Option<PathBuf>,
+    /// The run folder to create (default: runs/<experiment>-seed<N>, numbered if taken).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The master seed (the same as --set run.seed=N).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Evaluation threads, 0 = one per core (the same as --set run.threads=N).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Overrides a key of the experiment file, e.g. --set method.budget=200000.
+    #[arg(long = "set", value_name = "SECTION.KEY=VALUE")]
+    overrides: Vec<String>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+    /// Replace the run folder if it exists.
+    #[arg(long)]
+    force: bool,
 }
 
 /// A progress bar on the terminal: generation, episodes/budget, best performance, ETA.
@@ -101,17 +105,17 @@ fn default_out(stem: &str, seed: u64) -> PathBuf {
         .expect("some numbered folder is free")
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_command(
-    experiment: Option<&Path>,
-    out: Option<PathBuf>,
-    seed: Option<u64>,
-    threads: Option<usize>,
-    mut overrides: Vec<String>,
-    quiet: bool,
-    force: bool,
-) -> Result<()> {
-    let (text, origin, stem) = match experiment {
+fn run_command(args: RunArgs) -> Result<()> {
+    let RunArgs {
+        experiment,
+        out,
+        seed,
+        threads,
+        mut overrides,
+        quiet,
+        force,
+    } = args;
+    let (text, origin, stem) = match experiment.as_deref() {
         Some(path) => (
             std::fs::read_to_string(path)
                 .with_context(|| format!("{}: cannot read the experiment file", path.display()))?,
@@ -194,23 +198,7 @@ fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Resu
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
-        Command::Run {
-            experiment,
-            out,
-            seed,
-            threads,
-            overrides,
-            quiet,
-            force,
-        } => run_command(
-            experiment.as_deref(),
-            out,
-            seed,
-            threads,
-            overrides,
-            quiet,
-            force,
-        ),
+        Command::Run(args) => run_command(args),
         Command::Eval {
             controller,
             episodes,
