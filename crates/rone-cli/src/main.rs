@@ -131,6 +131,11 @@ fn run_command(args: RunArgs) -> Result<()> {
     };
     overrides.extend(seed.map(|s| format!("run.seed={s}")));
     overrides.extend(threads.map(|t| format!("run.threads={t}")));
+    let origin = if overrides.is_empty() {
+        origin
+    } else {
+        format!("{origin} with the command line's settings")
+    };
     let experiment = Experiment::load(&text, &origin, &overrides)?;
     let out = out.unwrap_or_else(|| default_out(&stem, experiment.seed));
     create_run_folder(&out, force)?;

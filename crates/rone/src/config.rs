@@ -269,6 +269,33 @@ pub struct Experiment {
 /// The embedded default experiment, the one `rone run` runs without a file.
 pub const DEFAULT_EXPERIMENT: &str = include_str!("../../../examples/default.toml");
 
+/// A deserialisation error as "in `section.key`: what was wrong", with `prefix` before
+/// the path (for documents nested in others). Only the first line of the message is
+/// kept: toml appends the section path on a line of its own, and the path is given.
+pub(crate) fn describe_schema_error<E: std::fmt::Display>(
+    error: serde_path_to_error::Error<E>,
+    prefix: &str,
+) -> String {
+    let path = error.path().to_string();
+    let message = error.into_inner().to_string();
+    let message = message
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .trim()
+        .to_string();
+    let path = if path == "." {
+        prefix.trim_end_matches('.').to_string()
+    } else {
+        format!("{prefix}{path}")
+    };
+    if path.is_empty() {
+        message
+    } else {
+        format!("in `{path}`: {message}")
+    }
+}
+
 /// Parses `value` as a TOML value, or takes it as a string when it is not one
 /// (`--set problem.variant=classic-markov` needs no quotes).
 fn parse_value(value: &str) -> toml::Value {
@@ -324,17 +351,9 @@ impl ExperimentFile {
             }
         }
         serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            let path = e.path().to_string();
-            // toml appends the section path on a line of its own; the path is given already.
-            let message = e.into_inner().to_string();
-            let message = message.lines().next().unwrap_or_default().trim();
             ConfigError::Schema {
                 origin: origin.into(),
-                message: if path == "." {
-                    message.to_string()
-                } else {
-                    format!("in `{path}`: {message}")
-                },
+                message: describe_schema_error(e, ""),
             }
         })
     }

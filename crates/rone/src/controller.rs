@@ -20,7 +20,7 @@
 //!   score on the evaluation conditions of its generation; `generation` (from 0) and
 //!   `evaluations` (episodes used by the run when it was found); `seed`: the run's seed.
 
-use crate::config::ProblemConfig;
+use crate::config::{ProblemConfig, describe_schema_error};
 use crate::net::NetworkSpec;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -93,9 +93,9 @@ impl ControllerFile {
             None => return Err(format("it has no \"format\" field".into())),
         }
         let file: ControllerFile = serde_path_to_error::deserialize(value)
-            .map_err(|e| format(format!("in `{}`: {}", e.path(), e.inner())))?;
+            .map_err(|e| format(describe_schema_error(e, "")))?;
         let problem: ProblemConfig = serde_path_to_error::deserialize(file.problem.clone())
-            .map_err(|e| format(format!("in `problem.{}`: {}", e.path(), e.inner())))?;
+            .map_err(|e| format(describe_schema_error(e, "problem.")))?;
         let expected = file.network.parameter_count();
         if file.parameters.len() != expected {
             return Err(format(format!(
