@@ -107,9 +107,12 @@ pub struct Network<'p> {
     state: Vec<f64>,
     /// Scratch for the synchronous update.
     next: Vec<f64>,
-    /// Fully recurrent only: the weights regrouped by sender (for each sender, its
-    /// weights to every receiver), so that a step reads them in order.
-    by_sender: Vec<f64>,
+    /// Fully recurrent only: the weights regrouped for the step, receivers in groups of
+    /// [`LANES`] (the last padded with zeros): for each group, for each sender in order,
+    /// its weights to the group's receivers.
+    by_group: Vec<f64>,
+    /// Fully recurrent only: the senders' values of this step, inputs then activations.
+    senders: Vec<f64>,
 }
 
 /// The dot product of `weights` with `values`.
@@ -118,13 +121,8 @@ fn dot(weights: &[f64], values: &[f64]) -> f64 {
     weights.iter().zip(values).map(|(w, v)| w * v).sum()
 }
 
-/// `acc += scale · column`, element by element.
-#[inline]
-fn add_scaled(acc: &mut [f64], column: &[f64], scale: f64) {
-    for (a, w) in acc.iter_mut().zip(column) {
-        *a += w * scale;
-    }
-}
+/// Receivers updated together by the fully recurrent step.
+const LANES: usize = 4;
 
 impl<'p> Network<'p> {
     /// Builds the network `spec` over `params`, which must have
@@ -139,21 +137,27 @@ impl<'p> Network<'p> {
             "parameter vector of the wrong length"
         );
         let units = spec.hidden + spec.outputs;
-        let by_sender = match spec.kind {
+        let (by_group, senders) = match spec.kind {
             NetworkKind::FullyRecurrent => {
                 let (senders, weights) = (spec.inputs + units, &params[units..]);
-                (0..senders * units)
-                    .map(|i| weights[(i % units) * senders + i / units])
-                    .collect()
+                let mut by_group = vec![0.0; units.div_ceil(LANES) * senders * LANES];
+                for (receiver, incoming) in weights.chunks_exact(senders).enumerate() {
+                    let (group, lane) = (receiver / LANES, receiver % LANES);
+                    for (sender, &w) in incoming.iter().enumerate() {
+                        by_group[(group * senders + sender) * LANES + lane] = w;
+                    }
+                }
+                (by_group, vec![0.0; senders])
             }
-            _ => Vec::new(),
+            _ => (Vec::new(), Vec::new()),
         };
         Network {
             spec,
             params,
             state: vec![0.0; units],
             next: vec![0.0; units],
-            by_sender,
+            by_group,
+            senders,
         }
     }
 
@@ -184,15 +188,26 @@ impl<'p> Network<'p> {
                 // All receivers accumulate together, sender by sender: each net input is
                 // still summed in sender order, but the receivers' sums are independent
                 // chains the processor can overlap.
-                let units = h + o;
-                let next = &mut self.next[..units];
-                next.copy_from_slice(biases);
-                let (from_inputs, from_units) = self.by_sender.split_at(n_in * units);
-                for (column, &value) in from_inputs.chunks_exact(units).zip(inputs) {
-                    add_scaled(next, column, value);
-                }
-                for (column, &value) in from_units.chunks_exact(units).zip(&self.state) {
-                    add_scaled(next, column, value);
+                // Receivers in groups of LANES, each group's sums kept in registers over
+                // all senders; every net input is still summed in sender order.
+                let senders = &mut self.senders;
+                senders[..n_in].copy_from_slice(inputs);
+                senders[n_in..].copy_from_slice(&self.state);
+                let group_size = senders.len() * LANES;
+                for ((group, next), bias) in self
+                    .by_group
+                    .chunks_exact(group_size)
+                    .zip(self.next.chunks_mut(LANES))
+                    .zip(biases.chunks(LANES))
+                {
+                    let mut sums = [0.0; LANES];
+                    sums[..bias.len()].copy_from_slice(bias);
+                    for (weights, &value) in group.chunks_exact(LANES).zip(senders.iter()) {
+                        for (sum, w) in sums.iter_mut().zip(weights) {
+                            *sum += w * value;
+                        }
+                    }
+                    next.copy_from_slice(&sums[..next.len()]);
                 }
                 let (hidden, out) = self.next.split_at_mut(h);
                 hidden.iter_mut().for_each(|u| *u = act.apply(*u));

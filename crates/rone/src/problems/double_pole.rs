@@ -265,31 +265,36 @@ impl DoublePole {
         &self.config
     }
 
-    /// The state derivative for a force `force` in N (Wieland's equations, module docs).
+    /// The state derivative for a force `force` in N (Wieland's equations, module docs),
+    /// summed in the equations' order: `(F + F̃_1 + F̃_2) / (M + m̃_1 + m̃_2)`.
     #[inline]
     fn derivatives(&self, force: f64, s: &State) -> State {
         let g = self.config.gravity;
         let mu_p = self.config.hinge_friction;
-        let mut effective_force = 0.0;
-        let mut effective_mass = 0.0;
-        let mut trig = [(0.0, 0.0); 2];
-        let mut friction = [0.0; 2];
-        for i in 0..2 {
+        // For pole i: sin θ_i, cos θ_i, t_i, F̃_i and m̃_i.
+        let pole = |i: usize| {
             let (m, l) = (self.masses[i], self.half_lengths[i]);
             let (theta, theta_dot) = (s[2 + 2 * i], s[3 + 2 * i]);
             let (sin, cos) = theta.sin_cos();
             let t = mu_p * theta_dot / (m * l);
-            effective_force += m * l * theta_dot * theta_dot * sin + 0.75 * m * cos * (t + g * sin);
-            effective_mass += m * (1.0 - 0.75 * cos * cos);
-            trig[i] = (sin, cos);
-            friction[i] = t;
-        }
-        let x_acc = (force + effective_force) / (self.config.cart_mass + effective_mass);
-        let theta_acc = |i: usize| {
-            let (sin, cos) = trig[i];
-            -0.75 * (x_acc * cos + g * sin + friction[i]) / self.half_lengths[i]
+            let effective_force =
+                m * l * theta_dot * theta_dot * sin + 0.75 * m * cos * (t + g * sin);
+            let effective_mass = m * (1.0 - 0.75 * cos * cos);
+            (sin, cos, t, effective_force, effective_mass)
         };
-        [s[1], x_acc, s[3], theta_acc(0), s[5], theta_acc(1)]
+        let (p1, p2) = (pole(0), pole(1));
+        let x_acc = (force + p1.3 + p2.3) / (self.config.cart_mass + p1.4 + p2.4);
+        let theta_acc = |(sin, cos, t, ..): (f64, f64, f64, f64, f64), l: f64| {
+            -0.75 * (x_acc * cos + g * sin + t) / l
+        };
+        [
+            s[1],
+            x_acc,
+            s[3],
+            theta_acc(p1, self.half_lengths[0]),
+            s[5],
+            theta_acc(p2, self.half_lengths[1]),
+        ]
     }
 
     /// One classical RK4 step of τ, summed in the reference code's order.
