@@ -43,7 +43,8 @@ impl fmt::Display for NetworkKind {
     }
 }
 
-/// A neuron's activation function.
+/// A neuron's activation function. tanh and exp come from the pure-Rust `libm`, so an
+/// episode gives the same bits on every machine (the system's C library may not).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Activation {
@@ -59,8 +60,8 @@ impl Activation {
     #[inline]
     fn apply(self, x: f64) -> f64 {
         match self {
-            Activation::Tanh => x.tanh(),
-            Activation::Logistic => 1.0 / (1.0 + (-x).exp()),
+            Activation::Tanh => libm::tanh(x),
+            Activation::Logistic => 1.0 / (1.0 + libm::exp(-x)),
             Activation::Linear => x,
         }
     }

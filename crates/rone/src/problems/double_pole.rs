@@ -21,7 +21,9 @@
 //! (the reference codes define μc but never use it). Each control step is two classical
 //! RK4 steps of τ = 0.01 s; the force is 10·a for the controller's tanh output a.
 //! Observations and actions pass through `f32`, as in the reference code; the state is
-//! `f64`. An episode lasts up to 1000 steps and fails when `|x| > 2.4` or either
+//! `f64`. sin and cos come from the pure-Rust `libm` (a port of musl's), not the system's
+//! C library, whose results can differ in the last bit between machines (glibc picks
+//! its code path by processor): an episode is then the same on every machine. An episode lasts up to 1000 steps and fails when `|x| > 2.4` or either
 //! `|θ| > 0.628329` rad (36°); each step scores 1, the failing step 0, and the episode's
 //! score is the balanced steps over the maximum.
 
@@ -275,7 +277,7 @@ impl DoublePole {
         let pole = |i: usize| {
             let (m, l) = (self.masses[i], self.half_lengths[i]);
             let (theta, theta_dot) = (s[2 + 2 * i], s[3 + 2 * i]);
-            let (sin, cos) = theta.sin_cos();
+            let (sin, cos) = libm::sincos(theta);
             let t = mu_p * theta_dot / (m * l);
             let effective_force =
                 m * l * theta_dot * theta_dot * sin + 0.75 * m * cos * (t + g * sin);
