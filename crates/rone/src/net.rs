@@ -186,9 +186,6 @@ impl<'p> Network<'p> {
         let (act, out_act) = (self.spec.activation, self.spec.output_activation);
         match kind {
             NetworkKind::FullyRecurrent => {
-                // All receivers accumulate together, sender by sender: each net input is
-                // still summed in sender order, but the receivers' sums are independent
-                // chains the processor can overlap.
                 // Receivers in groups of LANES, each group's sums kept in registers over
                 // all senders; every net input is still summed in sender order.
                 let senders = &mut self.senders;
@@ -337,6 +334,32 @@ mod tests {
         run(&mut net);
         net.reset();
         run(&mut net);
+    }
+
+    #[test]
+    fn fully_recurrent_matches_the_formula_over_several_groups() {
+        // 3-10-1: eleven receivers, three groups of four, the last one padded.
+        use rand::RngExt as _;
+        let s = spec(NetworkKind::FullyRecurrent, 3, 10, 1);
+        let mut rng = crate::seed::stream(5, "test", 0);
+        let p: Vec<f64> = (0..s.parameter_count())
+            .map(|_| rng.random_range(-2.0..2.0))
+            .collect();
+        let mut net = Network::new(s, &p);
+        let (units, senders) = (11, 14);
+        let mut act = vec![0.0; units];
+        for t in 0..20 {
+            let x = [0.1 * t as f64, -0.3, (t as f64).sin()];
+            let values: Vec<f64> = x.iter().chain(&act).copied().collect();
+            act = (0..units)
+                .map(|j| {
+                    let w = &p[units + j * senders..units + (j + 1) * senders];
+                    let net = w.iter().zip(&values).fold(p[j], |sum, (w, v)| sum + w * v);
+                    libm::tanh(net)
+                })
+                .collect();
+            assert_eq!(net.step(&x), &act[10..], "step {t}");
+        }
     }
 
     #[test]
