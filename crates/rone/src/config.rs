@@ -86,22 +86,21 @@ impl ProblemConfig {
     /// The description saved with a controller: the name, the variant and every
     /// parameter that differs from the variant's default.
     pub fn description(&self) -> serde_json::Value {
-        let (mut this, default) = match self {
-            ProblemConfig::DoublePole(c) => (
-                serde_json::to_value(ProblemConfig::DoublePole(c.resolved())),
-                serde_json::to_value(ProblemConfig::DoublePole(DoublePoleConfig::for_variant(
-                    c.variant,
-                ))),
-            ),
+        let defaults = match self {
+            ProblemConfig::DoublePole(c) => {
+                ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))
+            }
         };
-        if let (Ok(serde_json::Value::Object(this)), Ok(serde_json::Value::Object(default))) =
-            (&mut this, &default)
-        {
-            this.retain(|key, value| {
-                key == "name" || key == "variant" || default.get(key) != Some(value)
-            });
-        }
-        this.unwrap_or(serde_json::Value::Null)
+        let object = |config: &ProblemConfig| match serde_json::to_value(config) {
+            Ok(serde_json::Value::Object(map)) => map,
+            _ => unreachable!("a problem serialises to a JSON object"),
+        };
+        let defaults = object(&defaults);
+        let mut this = object(&self.resolved());
+        this.retain(|key, value| {
+            key == "name" || key == "variant" || defaults.get(key) != Some(value)
+        });
+        serde_json::Value::Object(this)
     }
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {

@@ -162,11 +162,6 @@ impl<'p> Network<'p> {
         }
     }
 
-    /// The network's shape.
-    pub fn spec(&self) -> &NetworkSpec {
-        &self.spec
-    }
-
     /// Sets every activation to 0, as at the start of an episode.
     pub fn reset(&mut self) {
         self.state.fill(0.0);

@@ -21,9 +21,6 @@ pub trait Optimizer: Send {
     /// [`ask`](Optimizer::ask), in the same order.
     fn tell(&mut self, fitness: &[f64]);
 
-    /// The centre of the search distribution (or the best parent).
-    fn center(&self) -> &[f64];
-
     /// The current overall step size (σ for the distribution methods).
     fn step_size(&self) -> f64;
 }

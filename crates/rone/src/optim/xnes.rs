@@ -166,10 +166,6 @@ impl Optimizer for Xnes {
         self.samples.clear();
     }
 
-    fn center(&self) -> &[f64] {
-        &self.mean
-    }
-
     fn step_size(&self) -> f64 {
         self.sigma
     }

@@ -262,11 +262,6 @@ impl DoublePole {
         }
     }
 
-    /// The resolved configuration.
-    pub fn config(&self) -> &DoublePoleConfig {
-        &self.config
-    }
-
     /// The state derivative for a force `force` in N (Wieland's equations, module docs),
     /// summed in the equations' order: `(F + F̃_1 + F̃_2) / (M + m̃_1 + m̃_2)`.
     #[inline]
