@@ -257,7 +257,10 @@ pub fn run_on(
             best_fitness: fitness[champion],
             mean_fitness: mean(&fitness),
             performance,
-            best_performance: best.as_ref().map_or(f64::NAN, |b| b.performance),
+            best_performance: best
+                .as_ref()
+                .expect("set by the first generation")
+                .performance,
             step_size: optimizer.step_size(),
         };
         writeln!(

@@ -344,23 +344,21 @@ impl DoublePole {
         let obs = &mut obs[..self.observation_size()];
         let max_steps = self.config.max_steps;
         let mut balanced = 0;
-        while balanced < max_steps {
+        let mut steps = 0;
+        while steps < max_steps {
             self.observe(&state, obs);
             let action = network.step(obs)[0];
             self.step(&mut state, action);
+            steps += 1;
             if self.failed(&state) {
-                return Outcome {
-                    balanced,
-                    steps: balanced + 1,
-                    score: f64::from(balanced) / f64::from(max_steps),
-                };
+                break;
             }
             balanced += 1;
         }
         Outcome {
             balanced,
-            steps: balanced,
-            score: 1.0,
+            steps,
+            score: f64::from(balanced) / f64::from(max_steps),
         }
     }
 }
