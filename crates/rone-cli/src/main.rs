@@ -4,9 +4,11 @@
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use rone::config::AlgorithmConfig;
 use rone::config::{DEFAULT_EXPERIMENT, Experiment};
 use rone::controller::ControllerFile;
 use rone::eval::Evaluator;
+use rone::functions::{Benchmark, Function};
 use rone::run::{GenerationRecord, Observer, ScoreSummary, create_run_folder, run};
 use rone::schedule::Budget;
 use rone::seed::stream;
@@ -40,6 +42,44 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         threads: usize,
     },
+    /// Run an algorithm on a standard test function for several seeds; prints JSON with
+    /// each run's evaluations to the target and the median, min and max over solved runs.
+    Functions(FunctionsArgs),
+}
+
+/// The arguments of `rone functions`.
+#[derive(clap::Args)]
+struct FunctionsArgs {
+    /// The algorithm: xnes, snes, cmaes, sss or openai-es.
+    #[arg(long, default_value = "cmaes")]
+    algorithm: String,
+    /// The function: sphere, ellipsoid (condition 1e6), rosenbrock or rastrigin.
+    #[arg(long, default_value = "sphere")]
+    function: Function,
+    /// The dimension n.
+    #[arg(long, default_value_t = 10)]
+    dim: usize,
+    /// Independent runs; run r has the seed S + r.
+    #[arg(long, default_value_t = 25)]
+    runs: usize,
+    /// A run is solved when its best value is at most this.
+    #[arg(long, default_value_t = 1e-8)]
+    target: f64,
+    /// Evaluations allowed per run.
+    #[arg(long, default_value_t = 100_000)]
+    max_evals: u64,
+    /// Start every run at x0·(1, …, 1) (default: the algorithm's own initialisation).
+    #[arg(long, allow_negative_numbers = true)]
+    x0: Option<f64>,
+    /// The initial step size (the same as --set sigma0=V).
+    #[arg(long)]
+    sigma0: Option<f64>,
+    /// The seed S of run 0.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Sets an algorithm key, e.g. --set variant=lab or --set active=true.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    settings: Vec<String>,
 }
 
 /// The arguments of `rone run`.
@@ -201,6 +241,34 @@ fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Resu
     Ok(())
 }
 
+fn functions_command(args: FunctionsArgs) -> Result<()> {
+    anyhow::ensure!(args.dim >= 1, "--dim must be at least 1");
+    anyhow::ensure!(args.runs >= 1, "--runs must be at least 1");
+    anyhow::ensure!(args.target.is_finite(), "--target must be a finite number");
+    anyhow::ensure!(
+        args.x0.is_none_or(f64::is_finite),
+        "--x0 must be a finite number"
+    );
+    let mut settings = args.settings;
+    settings.extend(args.sigma0.map(|s| format!("sigma0={s}")));
+    let origin = "the command line";
+    let algorithm = AlgorithmConfig::from_settings(&args.algorithm, &settings, origin)?
+        .resolve(args.dim, origin)?;
+    let report = Benchmark {
+        algorithm,
+        function: args.function,
+        dim: args.dim,
+        runs: args.runs,
+        target: args.target,
+        max_evaluations: args.max_evals,
+        x0: args.x0,
+        seed: args.seed,
+    }
+    .run();
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => run_command(args),
@@ -210,6 +278,7 @@ fn main() -> ExitCode {
             seed,
             threads,
         } => eval_command(&controller, episodes, seed, threads),
+        Command::Functions(args) => functions_command(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -200,3 +200,129 @@ fn bad_input_gets_a_clear_error() {
         &["short.json", "2 parameters", "165"],
     );
 }
+
+#[test]
+fn every_algorithm_runs_the_extended_double_pole_and_writes_the_same_outputs() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("xnes", "algorithm.variant=lab"),
+        ("snes", "algorithm.variant=textbook"),
+        ("cmaes", "algorithm.active=true"),
+        ("sss", "algorithm.parents=10"),
+        ("openai-es", "controller.kind=lstm"),
+    ] {
+        let algorithm = format!("algorithm.name={name}");
+        let mut args = vec![
+            "run", "--out", name, "--quiet", "--set", &algorithm, "--set", extra,
+        ];
+        args.extend(SHORT);
+        let output = rone(&args, dir.path());
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+        let folder = dir.path().join(name);
+        for file in [
+            "config.toml",
+            "generations.csv",
+            "best.json",
+            "summary.json",
+        ] {
+            assert!(folder.join(file).exists(), "{name}: no {file}");
+        }
+        let config = std::fs::read_to_string(folder.join("config.toml")).unwrap();
+        assert!(
+            config.contains(&format!("name = \"{name}\"")),
+            "{name}: {config}"
+        );
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(folder.join("summary.json")).unwrap())
+                .unwrap();
+        assert!(summary["evaluations"].as_u64().unwrap() <= 6000, "{name}");
+        assert!(summary["generations"].as_u64().unwrap() >= 1, "{name}");
+        // The saved controller reloads and evaluates.
+        let output = rone(
+            &["eval", &format!("{name}/best.json"), "--episodes", "20"],
+            dir.path(),
+        );
+        assert!(output.status.success(), "{name}: {}", stderr(&output));
+    }
+}
+
+#[test]
+fn functions_prints_a_json_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = rone(
+        &[
+            "functions",
+            "--algorithm",
+            "cmaes",
+            "--function",
+            "ellipsoid",
+            "--dim",
+            "5",
+            "--runs",
+            "4",
+            "--x0",
+            "0.5",
+            "--sigma0",
+            "0.5",
+            "--seed",
+            "3",
+        ],
+        dir.path(),
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    assert_eq!(runs[0]["seed"], 3);
+    assert_eq!(report["solved"], 4);
+    let solved: Vec<u64> = runs
+        .iter()
+        .map(|r| r["evaluations_to_target"].as_u64().unwrap())
+        .collect();
+    assert!(
+        runs.iter()
+            .all(|r| r["final_value"].as_f64().unwrap() <= 1e-8)
+    );
+    assert_eq!(report["min"].as_u64(), solved.iter().min().copied());
+    assert_eq!(report["max"].as_u64(), solved.iter().max().copied());
+    let mut sorted = solved.clone();
+    sorted.sort_unstable();
+    assert_eq!(
+        report["median"].as_f64().unwrap(),
+        (sorted[1] + sorted[2]) as f64 / 2.0
+    );
+    assert_eq!(report["algorithm"]["name"], "cmaes");
+    assert_eq!(report["algorithm"]["sigma0"], 0.5);
+
+    // A run that cannot reach the target within its evaluations is reported as such.
+    let output = rone(
+        &[
+            "functions",
+            "--algorithm",
+            "snes",
+            "--function",
+            "rosenbrock",
+            "--runs",
+            "2",
+            "--max-evals",
+            "2000",
+        ],
+        dir.path(),
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(report["solved"], 0);
+    assert!(report["median"].is_null() && report["runs"][0]["evaluations_to_target"].is_null());
+
+    fails_with(
+        &rone(&["functions", "--algorithm", "nes"], dir.path()),
+        &["algorithm.name", "nes", "cmaes"],
+    );
+    fails_with(
+        &rone(&["functions", "--set", "population=1"], dir.path()),
+        &["algorithm.population", "≥ 2"],
+    );
+    fails_with(
+        &rone(&["functions", "--function", "sphre"], dir.path()),
+        &["sphre", "rosenbrock"],
+    );
+}

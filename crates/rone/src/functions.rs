@@ -1,6 +1,12 @@
 //! The standard test functions of continuous optimisation, used to check the optimizers
-//! against published numbers (they are minimised; the optimizers maximise `−f`).
+//! against published numbers (they are minimised; the optimizers maximise `−f`), and the
+//! benchmark that `rone functions` runs: R independent runs of one algorithm on one
+//! function, summarised by the evaluations each needed to reach a target.
 
+use crate::config::{Algorithm, AlgorithmConfig};
+use crate::optim::Optimizer;
+use crate::seed::{Rng, stream};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A test function.
@@ -18,6 +24,14 @@ pub enum Function {
 }
 
 impl Function {
+    /// Every function, by its name.
+    pub const ALL: [(&'static str, Function); 4] = [
+        ("sphere", Function::Sphere),
+        ("ellipsoid", Function::Ellipsoid),
+        ("rosenbrock", Function::Rosenbrock),
+        ("rastrigin", Function::Rastrigin),
+    ];
+
     /// The value at `x`.
     pub fn value(self, x: &[f64]) -> f64 {
         let n = x.len();
@@ -46,6 +60,24 @@ impl Function {
                         .sum::<f64>()
             }
         }
+    }
+}
+
+impl std::str::FromStr for Function {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        Function::ALL
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, f)| *f)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Function::ALL.iter().map(|(n, _)| *n).collect();
+                format!(
+                    "unknown function {name:?}: expected one of {}",
+                    names.join(", ")
+                )
+            })
     }
 }
 
@@ -78,21 +110,23 @@ pub struct Minimisation {
 /// the samples of generation g from `rng(g)`, until the best value is at most `target` or
 /// `max_evaluations` are spent (a generation is counted whole).
 pub fn minimise(
-    optimizer: &mut dyn crate::optim::Optimizer,
+    optimizer: &mut dyn Optimizer,
     function: Function,
     target: f64,
     max_evaluations: u64,
-    mut rng: impl FnMut(u64) -> crate::seed::Rng,
+    mut rng: impl FnMut(u64) -> Rng,
 ) -> Minimisation {
     let mut evaluations = 0;
     let mut best_value = f64::INFINITY;
     let mut generation = 0;
     while evaluations < max_evaluations {
-        let population = optimizer.ask(&mut rng(generation));
-        let values: Vec<f64> = population.iter().map(|x| function.value(x)).collect();
-        evaluations += population.len() as u64;
+        let mut candidates = optimizer.ask(&mut rng(generation));
+        let told = candidates.len();
+        candidates.extend(optimizer.extra_candidate());
+        let values: Vec<f64> = candidates.iter().map(|x| function.value(x)).collect();
+        evaluations += candidates.len() as u64;
         best_value = values.iter().copied().fold(best_value, f64::min);
-        let fitness: Vec<f64> = values.iter().map(|v| -v).collect();
+        let fitness: Vec<f64> = values[..told].iter().map(|v| -v).collect();
         optimizer.tell(&fitness);
         if best_value <= target {
             return Minimisation {
@@ -107,5 +141,126 @@ pub fn minimise(
         evaluations_to_target: None,
         evaluations,
         best_value,
+    }
+}
+
+/// What a benchmark runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Benchmark {
+    /// The algorithm, resolved for `dim`.
+    pub algorithm: Algorithm,
+    /// The function.
+    pub function: Function,
+    /// Its dimension n.
+    pub dim: usize,
+    /// Independent runs R; run r has the master seed `seed + r`.
+    pub runs: usize,
+    /// A run is solved when its best value is at most this.
+    pub target: f64,
+    /// Evaluations allowed per run.
+    pub max_evaluations: u64,
+    /// Every coordinate of the start point; without it, the algorithm's own
+    /// initialisation from the stream `("init", 0)` of the run's seed.
+    pub x0: Option<f64>,
+    /// The master seed of run 0.
+    pub seed: u64,
+}
+
+/// One run of a benchmark.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchmarkRun {
+    /// The run's master seed.
+    pub seed: u64,
+    /// Evaluations until the target was reached; null if it was not.
+    pub evaluations_to_target: Option<u64>,
+    /// Evaluations spent.
+    pub evaluations: u64,
+    /// The best value found.
+    pub final_value: f64,
+}
+
+/// A benchmark's result, as `rone functions` prints it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BenchmarkReport {
+    /// The algorithm with every parameter resolved.
+    pub algorithm: AlgorithmConfig,
+    /// The function.
+    pub function: Function,
+    /// Its dimension.
+    pub dim: usize,
+    /// The target value.
+    pub target: f64,
+    /// Evaluations allowed per run.
+    pub max_evaluations: u64,
+    /// The start point's coordinate, if one was given.
+    pub x0: Option<f64>,
+    /// Each run, in seed order.
+    pub runs: Vec<BenchmarkRun>,
+    /// Runs that reached the target.
+    pub solved: usize,
+    /// Median evaluations to the target over the solved runs (null if none).
+    pub median: Option<f64>,
+    /// Fewest evaluations to the target over the solved runs.
+    pub min: Option<u64>,
+    /// Most evaluations to the target over the solved runs.
+    pub max: Option<u64>,
+}
+
+/// The median of sorted `values`: the middle one, or the mean of the middle two.
+fn median(sorted: &[u64]) -> Option<f64> {
+    let n = sorted.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(sorted[n / 2] as f64),
+        _ => Some((sorted[n / 2 - 1] + sorted[n / 2]) as f64 / 2.0),
+    }
+}
+
+impl Benchmark {
+    /// Runs every run (in parallel on rayon's pool; the results do not depend on it).
+    pub fn run(&self) -> BenchmarkReport {
+        let runs: Vec<BenchmarkRun> = (0..self.runs as u64)
+            .into_par_iter()
+            .map(|r| {
+                let seed = self.seed + r;
+                let start = self.x0.map(|x0| vec![x0; self.dim]);
+                let mut optimizer = self.algorithm.optimizer_from(
+                    self.dim,
+                    start.as_deref(),
+                    &mut stream(seed, "init", 0),
+                );
+                let m = minimise(
+                    optimizer.as_mut(),
+                    self.function,
+                    self.target,
+                    self.max_evaluations,
+                    |g| stream(seed, "ask", g),
+                );
+                BenchmarkRun {
+                    seed,
+                    evaluations_to_target: m.evaluations_to_target,
+                    evaluations: m.evaluations,
+                    final_value: m.best_value,
+                }
+            })
+            .collect();
+        let mut solved: Vec<u64> = runs
+            .iter()
+            .filter_map(|r| r.evaluations_to_target)
+            .collect();
+        solved.sort_unstable();
+        BenchmarkReport {
+            algorithm: self.algorithm.to_config(),
+            function: self.function,
+            dim: self.dim,
+            target: self.target,
+            max_evaluations: self.max_evaluations,
+            x0: self.x0,
+            solved: solved.len(),
+            median: median(&solved),
+            min: solved.first().copied(),
+            max: solved.last().copied(),
+            runs,
+        }
     }
 }

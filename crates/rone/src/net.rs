@@ -1,5 +1,5 @@
-//! Neural controllers over a flat parameter vector: feed-forward, Elman and fully
-//! recurrent networks, as in the lab code of Pagliuca & Nolfi (spec: networks.md).
+//! Neural controllers over a flat parameter vector: feed-forward, Elman, fully recurrent
+//! and LSTM networks, as in the lab code of Pagliuca & Nolfi (spec: networks.md).
 //!
 //! Every kind has one bias per hidden and output neuron (there is no bias input unit)
 //! and all activations start at 0 in each episode ([`Network::reset`]). The flat layout,
@@ -13,9 +13,20 @@
 //! | `elman` | inputs(t), hidden(t−1) | hidden(t), outputs(t−1) | H+O + H·(I+H) + O·(H+O) |
 //! | `fully-recurrent` | inputs(t), hidden(t−1), outputs(t−1) | inputs(t), hidden(t−1), outputs(t−1) | (H+O)·(1+I+H+O) |
 //!
-//! For 3-10-1 that is 51, 152 and 165 parameters. The fully recurrent network updates
-//! synchronously: `net_j = b_j + Σ w·input(t) + Σ w·act(t−1)`, `act_j(t) = f(net_j)`, and
-//! the action is the output activations.
+//! | `lstm` | four gate rows over inputs(t), hidden(t−1) | hidden(t) | H+O + 4H·(I+H) + O·H |
+//!
+//! For 3-10-1 that is 51, 152, 165 and 541 parameters. The fully recurrent network
+//! updates synchronously: `net_j = b_j + Σ w·input(t) + Σ w·act(t−1)`,
+//! `act_j(t) = f(net_j)`, and the action is the output activations.
+//!
+//! The LSTM is one layer of H units with a linear read-out through the output neurons,
+//! as in the lab's later toolkit: unit j's incoming weights are four rows over the
+//! senders (inputs(t), hidden(t−1)), in the order forget, input, output, candidate; with
+//! σ the logistic function, `f = σ(net_f + 1)` (a fixed forget bias of 1), `i = σ(net_i)`,
+//! `o = σ(net_o)`, `g = tanh(net_g + b_j)`, `c_j ← c_j·f + g·i`, `h_j = tanh(c_j)·o`, and
+//! output k is `output_activation(b_k + Σ_j w_kj h_j(t))`. The lab's code reserves b_j
+//! but never reads it; rone makes it the candidate's bias, so that no parameter is
+//! dead. The `activation` key does not apply to an LSTM (its gates are fixed).
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -31,6 +42,8 @@ pub enum NetworkKind {
     /// Hidden and outputs receive inputs and every hidden and output neuron's previous
     /// activation (the paper's controller).
     FullyRecurrent,
+    /// One layer of LSTM units with a read-out layer (beyond the paper).
+    Lstm,
 }
 
 impl fmt::Display for NetworkKind {
@@ -39,6 +52,7 @@ impl fmt::Display for NetworkKind {
             NetworkKind::FeedForward => "feed-forward",
             NetworkKind::Elman => "elman",
             NetworkKind::FullyRecurrent => "fully-recurrent",
+            NetworkKind::Lstm => "lstm",
         })
     }
 }
@@ -95,6 +109,7 @@ impl NetworkSpec {
                 NetworkKind::FeedForward => h * i + o * h,
                 NetworkKind::Elman => h * (i + h) + o * (h + o),
                 NetworkKind::FullyRecurrent => (h + o) * (i + h + o),
+                NetworkKind::Lstm => 4 * h * (i + h) + o * h,
             }
     }
 }
@@ -108,6 +123,8 @@ pub struct Network<'p> {
     state: Vec<f64>,
     /// Scratch for the synchronous update.
     next: Vec<f64>,
+    /// LSTM only: the cell states c_1…c_H.
+    cell: Vec<f64>,
     /// Fully recurrent only: the weights regrouped for the step, receivers in groups of
     /// [`LANES`] (the last padded with zeros): for each group, for each sender in order,
     /// its weights to the group's receivers.
@@ -157,6 +174,14 @@ impl<'p> Network<'p> {
             params,
             state: vec![0.0; units],
             next: vec![0.0; units],
+            cell: vec![
+                0.0;
+                if spec.kind == NetworkKind::Lstm {
+                    spec.hidden
+                } else {
+                    0
+                }
+            ],
             by_group,
             senders,
         }
@@ -165,6 +190,7 @@ impl<'p> Network<'p> {
     /// Sets every activation to 0, as at the start of an episode.
     pub fn reset(&mut self) {
         self.state.fill(0.0);
+        self.cell.fill(0.0);
     }
 
     /// One step: reads `inputs` (length I) and returns the output activations (length O).
@@ -229,6 +255,28 @@ impl<'p> Network<'p> {
                 }
                 std::mem::swap(&mut self.state, &mut self.next);
             }
+            NetworkKind::Lstm => {
+                let senders = n_in + h;
+                let (w_units, w_out) = weights.split_at(4 * h * senders);
+                let prev_hidden = &self.state[..h];
+                let (next_hidden, next_out) = self.next.split_at_mut(h);
+                for (j, rows) in w_units.chunks_exact(4 * senders).enumerate() {
+                    let net = |gate: usize| {
+                        let w = &rows[gate * senders..(gate + 1) * senders];
+                        dot(&w[..n_in], inputs) + dot(&w[n_in..], prev_hidden)
+                    };
+                    let forget = Activation::Logistic.apply(net(0) + 1.0);
+                    let input = Activation::Logistic.apply(net(1));
+                    let output = Activation::Logistic.apply(net(2));
+                    let candidate = Activation::Tanh.apply(net(3) + biases[j]);
+                    self.cell[j] = self.cell[j] * forget + candidate * input;
+                    next_hidden[j] = Activation::Tanh.apply(self.cell[j]) * output;
+                }
+                for (k, (next, w)) in next_out.iter_mut().zip(w_out.chunks_exact(h)).enumerate() {
+                    *next = out_act.apply(biases[h + k] + dot(w, next_hidden));
+                }
+                std::mem::swap(&mut self.state, &mut self.next);
+            }
             NetworkKind::FeedForward => {
                 let (w_hidden, w_out) = weights.split_at(h * n_in);
                 let (hidden, out) = self.state.split_at_mut(h);
@@ -274,6 +322,32 @@ mod tests {
             spec(NetworkKind::FullyRecurrent, 3, 10, 1).parameter_count(),
             165
         );
+        assert_eq!(spec(NetworkKind::Lstm, 3, 10, 1).parameter_count(), 541);
+    }
+
+    #[test]
+    fn lstm_by_hand_and_reset() {
+        // One input, one unit, one output. Biases b_unit, b_out; the unit's rows
+        // forget, input, output, candidate over (x, h'); then o ← h.
+        let p = [0.2, -0.1, 0.5, -0.4, 0.3, 0.6, -0.7, 0.8, 0.9, -0.2, 1.5];
+        let mut net = Network::new(spec(NetworkKind::Lstm, 1, 1, 1), &p);
+        let sigma = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let run = |net: &mut Network| {
+            let (mut h, mut c) = (0.0f64, 0.0f64);
+            for x in X {
+                let f = sigma(0.5 * x - 0.4 * h + 1.0);
+                let i = sigma(0.3 * x + 0.6 * h);
+                let o = sigma(-0.7 * x + 0.8 * h);
+                let g = (0.9 * x - 0.2 * h + 0.2).tanh();
+                c = c * f + g * i;
+                h = c.tanh() * o;
+                let out = (-0.1 + 1.5 * h).tanh();
+                assert!((net.step(&[x])[0] - out).abs() < 1e-15);
+            }
+        };
+        run(&mut net);
+        net.reset();
+        run(&mut net);
     }
 
     // The hand computations below use a 1-input, 2-hidden, 1-output network.

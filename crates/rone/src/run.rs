@@ -2,6 +2,10 @@
 //! generation's best → record, until the budget is spent; then test the chosen
 //! controller on fresh conditions.
 //!
+//! An optimizer's extra candidate (an evaluated distribution centre) is evaluated with
+//! the population on the same conditions, may be the generation's best, and counts
+//! against the budget; it is not told.
+//!
 //! A generation starts only if all of its episodes (λ·NEE evaluations plus NVE
 //! post-evaluations) fit in what is left of the budget, so a run never exceeds it; the
 //! episodes used are counted exactly and reported.
@@ -53,7 +57,7 @@ pub struct GenerationRecord {
     pub evaluations: u64,
     /// The best fitness of the generation.
     pub best_fitness: f64,
-    /// The mean fitness of the generation.
+    /// The mean fitness of the generation's population (the candidates told).
     pub mean_fitness: f64,
     /// The performance (post-evaluation score) of the generation's best.
     pub performance: f64,
@@ -213,8 +217,10 @@ pub fn run_on(
     let mut matrix = schedule.evaluation_matrix(0);
     let mut epoch = schedule.epoch(0);
     loop {
-        let population = optimizer.ask(&mut stream(experiment.seed, "ask", generation));
-        let cost = (population.len() * experiment.nee + experiment.nve) as u64;
+        let mut candidates = optimizer.ask(&mut stream(experiment.seed, "ask", generation));
+        let told = candidates.len();
+        candidates.extend(optimizer.extra_candidate());
+        let cost = (candidates.len() * experiment.nee + experiment.nve) as u64;
         if !budget.fits(cost) {
             break;
         }
@@ -222,16 +228,16 @@ pub fn run_on(
             epoch = schedule.epoch(generation);
             matrix = schedule.evaluation_matrix(generation);
         }
-        let returns = evaluator.evaluate(problem, &spec, &population, &matrix);
+        let returns = evaluator.evaluate(problem, &spec, &candidates, &matrix);
         budget.charge(returns.episodes());
         let fitness = returns.means();
-        optimizer.tell(&fitness);
+        optimizer.tell(&fitness[..told]);
 
         let champion = ranking(&fitness)[0];
         let post = evaluator.evaluate(
             problem,
             &spec,
-            &population[champion..=champion],
+            &candidates[champion..=champion],
             &post_matrix,
         );
         budget.charge(post.episodes());
@@ -241,7 +247,7 @@ pub fn run_on(
                 format: FORMAT.into(),
                 problem: experiment.file.problem.description(),
                 network: spec,
-                parameters: population[champion].clone(),
+                parameters: candidates[champion].clone(),
                 performance,
                 fitness: fitness[champion],
                 generation,
@@ -255,7 +261,7 @@ pub fn run_on(
             generation,
             evaluations: budget.used(),
             best_fitness: fitness[champion],
-            mean_fitness: mean(&fitness),
+            mean_fitness: mean(&fitness[..told]),
             performance,
             best_performance: best
                 .as_ref()

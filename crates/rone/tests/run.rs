@@ -49,10 +49,24 @@ fn experiment(overrides: &[&str]) -> Experiment {
 }
 
 #[test]
-fn the_method_holds_in_a_real_run() {
+fn the_method_holds_in_a_real_run_for_every_algorithm() {
+    for algorithm in [
+        &["algorithm.name=xnes"][..],
+        &["algorithm.name=cmaes"],
+        &["algorithm.name=snes"],
+        &["algorithm.name=sss", "algorithm.parents=6"],
+        &["algorithm.name=openai-es", "algorithm.samples=4"],
+    ] {
+        the_method_holds(algorithm);
+    }
+}
+
+fn the_method_holds(algorithm: &[&str]) {
     // NEE 5 and NVE 7 are below the evaluator's block of 16, so each call is one genome's
     // whole matrix and the two kinds are told apart by their length.
-    let e = experiment(&[
+    let name = algorithm[0];
+    let mut overrides = algorithm.to_vec();
+    overrides.extend([
         "method.nee=5",
         "method.nve=7",
         "method.frequency=0.25",
@@ -61,7 +75,8 @@ fn the_method_holds_in_a_real_run() {
         "controller.hidden=3",
         "run.threads=1",
     ]);
-    let lambda = e.algorithm.population();
+    let e = experiment(&overrides);
+    let lambda = e.algorithm.candidates_per_generation();
     let generation_cost = (lambda * 5 + 7) as u64;
     let dir = tempfile::tempdir().unwrap();
     let recorder = Recorder {
@@ -91,14 +106,14 @@ fn the_method_holds_in_a_real_run() {
         assert_eq!(evm.len(), 5);
         assert!(
             evaluations.iter().all(|(_, c)| c == evm),
-            "generation {g}: candidates saw different conditions"
+            "{name} generation {g}: candidates saw different conditions"
         );
         assert_eq!(
             &post[0].1, pevm,
-            "generation {g}: the post-evaluation matrix changed"
+            "{name} generation {g}: the post-evaluation matrix changed"
         );
         // The post-evaluated genome is one of the generation's candidates.
-        assert!(evaluations.iter().any(|(p, _)| *p == post[0].0));
+        assert!(evaluations.iter().any(|(p, _)| *p == post[0].0), "{name}");
         assert!(
             evm.iter().all(|row| !pevm.contains(row)),
             "generation {g} shares a row with the PEVM"
@@ -107,7 +122,30 @@ fn the_method_holds_in_a_real_run() {
     }
     // F = 0.25: a new matrix exactly every 4 generations.
     for g in 1..matrices.len() {
-        assert_eq!(matrices[g] != matrices[g - 1], g % 4 == 0, "generation {g}");
+        assert_eq!(
+            matrices[g] != matrices[g - 1],
+            g % 4 == 0,
+            "{name} generation {g}"
+        );
+    }
+    // SSS: the parents of each generation are survivors of the last one, evaluated again
+    // on the new generation's conditions.
+    if name == "algorithm.name=sss" {
+        for (g, pair) in calls
+            .chunks(per_generation)
+            .collect::<Vec<_>>()
+            .windows(2)
+            .enumerate()
+        {
+            let (before, after) = (pair[0], pair[1]);
+            for (parent, _) in &after[..lambda / 2] {
+                assert!(
+                    before[..lambda].iter().any(|(p, _)| p == parent),
+                    "generation {}: a parent that was not a candidate of generation {g}",
+                    g + 1
+                );
+            }
+        }
     }
 
     // The outputs agree with what ran.

@@ -4,12 +4,29 @@
 //!
 //! Fitness is maximised everywhere; a NaN or infinite fitness ranks below every finite
 //! one ([`shaping::ranking`]).
+//!
+//! The algorithms, each after one reference cited in its module: [`cmaes`] (CMA-ES),
+//! [`xnes`] (xNES), [`snes`] (sNES), [`sss`] (the stochastic steady state (μ+μ)
+//! strategy) and [`openai_es`] (OpenAI-ES). Where the paper's lab code differs from the
+//! reference, the lab's form is a [`Variant`].
 
+pub mod cmaes;
+pub mod linalg;
+pub mod openai_es;
 pub mod shaping;
+pub mod snes;
+pub mod sss;
 pub mod xnes;
 
 use crate::seed::Rng;
+use rand::RngExt as _;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
 
+pub use cmaes::{Cmaes, CmaesParams};
+pub use openai_es::{OpenAiEs, OpenAiEsParams};
+pub use snes::{Snes, SnesParams};
+pub use sss::{Mutation, Sss, SssParams};
 pub use xnes::{Xnes, XnesParams};
 
 /// An evolutionary algorithm over real-valued genomes.
@@ -21,6 +38,32 @@ pub trait Optimizer: Send {
     /// [`ask`](Optimizer::ask), in the same order.
     fn tell(&mut self, fitness: &[f64]);
 
-    /// The current overall step size (σ for the distribution methods).
+    /// The current overall step size (σ for the distribution methods, the mean
+    /// mutation size for SSS).
     fn step_size(&self) -> f64;
+
+    /// A candidate to evaluate beside the population on the same conditions and that
+    /// may be chosen as the generation's best, but is not told (the centre of a
+    /// distribution, when the algorithm evaluates it). None by default.
+    fn extra_candidate(&self) -> Option<Vec<f64>> {
+        None
+    }
+}
+
+/// Which form of an algorithm to run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Variant {
+    /// The algorithm as its reference prints it (the default).
+    #[default]
+    Textbook,
+    /// The form in the paper's lab code, where it differs; see each algorithm's docs.
+    Lab,
+}
+
+/// `columns` standard-normal vectors of length `rows`, as a column-major matrix.
+pub(crate) fn standard_normal_matrix(rng: &mut Rng, rows: usize, columns: usize) -> Vec<f64> {
+    (0..rows * columns)
+        .map(|_| rng.sample(StandardNormal))
+        .collect()
 }

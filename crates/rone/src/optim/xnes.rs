@@ -7,36 +7,50 @@
 //!
 //! The search distribution is N(μ, σ²BBᵀ) with det B = 1; candidates are
 //! `z_k = μ + σ B s_k`, `s_k ~ N(0, I)`.
+//!
+//! **The lab variant** (`variant = "lab"`) is the xNES of the paper's lab code (after
+//! PyBrain): one log-covariance A, sampling `z = μ + expm(A) s`, updated additively
+//! `A ← A + η (Σ_k w_k s_k s_kᵀ − I)` with the lab's recombination weights
+//! ([`lab_weights`]: the top half only, no −1/λ baseline), η = ½·min(1/d, 1/4), and A
+//! reset to 0 when `Σ|A_ij|/d ≥ 100`. Writing `A = ln σ·I + log B` splits that update
+//! exactly into this module's σ line [A5.13] and an additive step on log B, with
+//! η_σ = η_B = 2η = min(1/d, 1/4); that is how it is computed here.
 
-use crate::optim::Optimizer;
-use crate::optim::shaping::{nes_utilities, ranking};
+use crate::optim::linalg::{identity, multiply, symmetric_expm, view, view_mut};
+use crate::optim::shaping::{lab_weights, nes_utilities, ranking};
+use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
-use faer::{Mat, Side};
-use rand::RngExt as _;
-use rand_distr::StandardNormal;
+use faer::Accum;
 use serde::{Deserialize, Serialize};
 
 /// The static parameters of xNES.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct XnesParams {
+    /// `textbook` (Algorithm 5) or `lab` (the paper's lab code, see the module docs).
+    pub variant: Variant,
     /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
     pub population: usize,
     /// Learning rate of the mean η_μ; default 1 (Table 1).
     pub eta_mu: f64,
-    /// Learning rate of the step size η_σ; default `3(3 + ln d)/(5 d √d)` (Table 1).
+    /// Learning rate of the step size η_σ; default `3(3 + ln d)/(5 d √d)` (Table 1), or
+    /// `min(1/d, 1/4)` for the lab variant.
     pub eta_sigma: f64,
-    /// Learning rate of the shape η_B; default the same as η_σ (Table 1).
+    /// Learning rate of the shape η_B; default the same as η_σ.
     pub eta_b: f64,
     /// Initial step size σ; default 1 (the paper: "the step-size can be set to 1.0").
     pub sigma0: f64,
 }
 
 impl XnesParams {
-    /// The defaults for dimension `d`.
-    pub fn defaults(d: usize) -> Self {
+    /// The defaults of `variant` for dimension `d`.
+    pub fn defaults(d: usize, variant: Variant) -> Self {
         let dim = d as f64;
-        let eta = 3.0 * (3.0 + dim.ln()) / (5.0 * dim * dim.sqrt());
+        let eta = match variant {
+            Variant::Textbook => 3.0 * (3.0 + dim.ln()) / (5.0 * dim * dim.sqrt()),
+            Variant::Lab => (1.0 / dim).min(0.25),
+        };
         XnesParams {
+            variant,
             population: 4 + (3.0 * dim.ln()).floor() as usize,
             eta_mu: 1.0,
             eta_sigma: eta,
@@ -55,10 +69,12 @@ pub struct Xnes {
     pub mean: Vec<f64>,
     /// The step size σ.
     pub sigma: f64,
-    /// The shape matrix B (d×d, row-major), det B = 1.
+    /// The shape matrix B (d×d, column-major), det B = 1.
     pub b: Vec<f64>,
-    /// The standard-normal samples s_k of the last ask, awaiting their fitness.
-    samples: Vec<Vec<f64>>,
+    /// The lab variant's log B (traceless, column-major); empty for the textbook one.
+    log_b: Vec<f64>,
+    /// The standard-normal samples s_k of the last ask (d×λ, column-major).
+    samples: Vec<f64>,
     /// The utilities u_k for ranks 1…λ.
     utilities: Vec<f64>,
 }
@@ -67,16 +83,19 @@ impl Xnes {
     /// A search from `mean` with `params`; B starts as the identity [A5.1].
     pub fn new(mean: Vec<f64>, params: XnesParams) -> Self {
         let d = mean.len();
-        let mut b = vec![0.0; d * d];
-        for i in 0..d {
-            b[i * d + i] = 1.0;
-        }
-        let utilities = nes_utilities(params.population);
+        let (utilities, log_b) = match params.variant {
+            Variant::Textbook => (nes_utilities(params.population), Vec::new()),
+            Variant::Lab => (
+                lab_weights(params.population, params.population / 2),
+                vec![0.0; d * d],
+            ),
+        };
         Xnes {
             sigma: params.sigma0,
+            b: identity(d),
             params,
             mean,
-            b,
+            log_b,
             samples: Vec::new(),
             utilities,
         }
@@ -85,84 +104,122 @@ impl Xnes {
     fn dim(&self) -> usize {
         self.mean.len()
     }
+
+    /// The lab variant's divergence reset: A = ln σ·I + log B back to σ0·I when
+    /// `Σ|A_ij|/d ≥ 100`.
+    fn reset_if_diverged(&mut self) {
+        let d = self.dim();
+        let log_sigma = self.sigma.ln();
+        let size: f64 = (0..d * d)
+            .map(|k| (self.log_b[k] + if k % (d + 1) == 0 { log_sigma } else { 0.0 }).abs())
+            .sum::<f64>()
+            / d as f64;
+        if size >= 100.0 || !size.is_finite() {
+            self.sigma = self.params.sigma0;
+            self.log_b = vec![0.0; d * d];
+            self.b = identity(d);
+        }
+    }
 }
 
 impl Optimizer for Xnes {
     fn ask(&mut self, rng: &mut Rng) -> Vec<Vec<f64>> {
-        let d = self.dim();
-        self.samples = (0..self.params.population)
-            .map(|_| (0..d).map(|_| rng.sample(StandardNormal)).collect())
-            .collect();
-        // [A5.4-5] s_k ~ N(0, I), z_k = μ + σ B s_k
-        self.samples
-            .iter()
-            .map(|s: &Vec<f64>| {
-                (0..d)
-                    .map(|i| {
-                        let row = &self.b[i * d..(i + 1) * d];
-                        self.mean[i]
-                            + self.sigma * row.iter().zip(s).map(|(b, s)| b * s).sum::<f64>()
-                    })
-                    .collect()
-            })
+        let (d, lambda) = (self.dim(), self.params.population);
+        // [A5.4] s_k ~ N(0, I)
+        self.samples = standard_normal_matrix(rng, d, lambda);
+        // [A5.5] z_k = μ + σ B s_k
+        let mut z = vec![0.0; d * lambda];
+        multiply(
+            view_mut(&mut z, d, lambda),
+            Accum::Replace,
+            view(&self.b, d, d),
+            view(&self.samples, d, lambda),
+            self.sigma,
+        );
+        z.chunks(d)
+            .map(|column| column.iter().zip(&self.mean).map(|(z, m)| m + z).collect())
             .collect()
     }
 
     fn tell(&mut self, fitness: &[f64]) {
+        let (d, lambda) = (self.dim(), self.params.population);
         assert_eq!(
-            fitness.len(),
+            fitness.len() * d,
             self.samples.len(),
             "tell needs one fitness per candidate of the last ask"
         );
-        let d = self.dim();
         // [A5.7] sort by fitness, best first; u_k goes to the k-th best
-        let order = ranking(fitness);
-        // [A5.8-9] G_δ = Σ u_k s_k, G_M = Σ u_k (s_k s_kᵀ − I)
+        let mut u = vec![0.0; lambda];
+        for (&utility, &k) in self.utilities.iter().zip(&ranking(fitness)) {
+            u[k] = utility;
+        }
+        // [A5.8] G_δ = Σ u_k s_k
         let mut g_delta = vec![0.0; d];
-        let mut g_m = Mat::<f64>::zeros(d, d);
-        for (&u, &k) in self.utilities.iter().zip(&order) {
-            let s = &self.samples[k];
-            for i in 0..d {
-                g_delta[i] += u * s[i];
-                for j in 0..=i {
-                    g_m[(i, j)] += u * (s[i] * s[j] - if i == j { 1.0 } else { 0.0 });
-                }
+        let mut weighted = self.samples.clone();
+        for (k, column) in weighted.chunks_mut(d).enumerate() {
+            for (g, s) in g_delta.iter_mut().zip(column.iter_mut()) {
+                *g += u[k] * *s;
+                *s *= u[k];
             }
         }
+        // [A5.9] G_M = Σ u_k (s_k s_kᵀ − I)
+        let mut g_m = vec![0.0; d * d];
+        multiply(
+            view_mut(&mut g_m, d, d),
+            Accum::Replace,
+            view(&weighted, d, lambda),
+            view(&self.samples, d, lambda).transpose(),
+            1.0,
+        );
+        let total_utility: f64 = u.iter().sum();
+        // [A5.10] G_σ = tr(G_M)/d, [A5.11] G_B = G_M − G_σ I
+        let g_sigma = (0..d).map(|i| g_m[i * d + i] - total_utility).sum::<f64>() / d as f64;
         for i in 0..d {
-            for j in 0..i {
-                g_m[(j, i)] = g_m[(i, j)];
-            }
+            g_m[i * d + i] -= total_utility + g_sigma;
         }
-        // [A5.10-11] G_σ = tr(G_M)/d, G_B = G_M − G_σ I
-        let g_sigma = (0..d).map(|i| g_m[(i, i)]).sum::<f64>() / d as f64;
+        let g_b = g_m;
         // [A5.12] μ ← μ + η_μ σ B G_δ
-        for i in 0..d {
-            let row = &self.b[i * d..(i + 1) * d];
-            let step: f64 = row.iter().zip(&g_delta).map(|(b, g)| b * g).sum();
-            self.mean[i] += self.params.eta_mu * self.sigma * step;
-        }
+        let mut step = vec![0.0; d];
+        multiply(
+            view_mut(&mut step, d, 1),
+            Accum::Replace,
+            view(&self.b, d, d),
+            view(&g_delta, d, 1),
+            self.params.eta_mu * self.sigma,
+        );
+        self.mean.iter_mut().zip(&step).for_each(|(m, s)| *m += s);
         // [A5.13] σ ← σ exp(η_σ/2 · G_σ)
         self.sigma *= (0.5 * self.params.eta_sigma * g_sigma).exp();
-        // [A5.14] B ← B expm(η_B/2 · G_B); expm of a symmetric matrix by its eigenvectors
         let scale = 0.5 * self.params.eta_b;
-        let exponent = Mat::from_fn(d, d, |i, j| {
-            scale * (g_m[(i, j)] - if i == j { g_sigma } else { 0.0 })
-        });
-        if let Ok(eigen) = exponent.self_adjoint_eigen(Side::Lower) {
-            let (u, values) = (eigen.U(), eigen.S().column_vector());
-            let scaled = Mat::from_fn(d, d, |i, j| u[(i, j)] * values[j].exp());
-            let expm = &scaled * u.transpose();
-            let b = Mat::from_fn(d, d, |i, j| self.b[i * d + j]);
-            let product = &b * &expm;
-            for i in 0..d {
-                for j in 0..d {
-                    self.b[i * d + j] = product[(i, j)];
+        match self.params.variant {
+            Variant::Textbook => {
+                // [A5.14] B ← B expm(η_B/2 · G_B). A failed expm (only possible with
+                // non-finite samples) leaves B unchanged rather than corrupting it.
+                let exponent: Vec<f64> = g_b.iter().map(|g| scale * g).collect();
+                if let Some(expm) = symmetric_expm(&exponent, d) {
+                    let mut b = vec![0.0; d * d];
+                    multiply(
+                        view_mut(&mut b, d, d),
+                        Accum::Replace,
+                        view(&self.b, d, d),
+                        view(&expm, d, d),
+                        1.0,
+                    );
+                    self.b = b;
                 }
             }
+            Variant::Lab => {
+                // The lab's additive step on the log-covariance, then B = expm(log B).
+                self.log_b
+                    .iter_mut()
+                    .zip(&g_b)
+                    .for_each(|(a, g)| *a += scale * g);
+                if let Some(b) = symmetric_expm(&self.log_b, d) {
+                    self.b = b;
+                }
+                self.reset_if_diverged();
+            }
         }
-        // A failed eigendecomposition (only possible with non-finite samples) leaves B
-        // unchanged rather than corrupting it.
         self.samples.clear();
     }
 
@@ -175,61 +232,40 @@ impl Optimizer for Xnes {
 mod tests {
     use super::*;
     use crate::seed::stream;
+    use faer::Mat;
 
     #[test]
-    fn defaults_follow_table_1() {
-        let p = XnesParams::defaults(165);
+    fn defaults_follow_table_1_and_the_lab_code() {
+        let p = XnesParams::defaults(165, Variant::Textbook);
         assert_eq!(p.population, 4 + 15);
         let expected = 3.0 * (3.0 + 165f64.ln()) / (5.0 * 165.0 * 165f64.sqrt());
         assert!((p.eta_sigma - expected).abs() < 1e-15 && p.eta_b == p.eta_sigma);
-        assert_eq!(XnesParams::defaults(10).population, 10);
+        assert_eq!(XnesParams::defaults(10, Variant::Textbook).population, 10);
+        let lab = XnesParams::defaults(165, Variant::Lab);
+        assert_eq!((lab.eta_sigma, lab.eta_b), (1.0 / 165.0, 1.0 / 165.0));
+        assert_eq!(XnesParams::defaults(2, Variant::Lab).eta_b, 0.25);
     }
 
     #[test]
     fn shape_keeps_unit_determinant() {
         let d = 5;
-        let mut xnes = Xnes::new(vec![1.0; d], XnesParams::defaults(d));
-        for g in 0..50 {
-            let pop = xnes.ask(&mut stream(1, "ask", g));
-            let fitness: Vec<f64> = pop
-                .iter()
-                .map(|x| {
-                    -x.iter()
-                        .enumerate()
-                        .map(|(i, v)| (i + 1) as f64 * v * v)
-                        .sum::<f64>()
-                })
-                .collect();
-            xnes.tell(&fitness);
+        for variant in [Variant::Textbook, Variant::Lab] {
+            let mut xnes = Xnes::new(vec![1.0; d], XnesParams::defaults(d, variant));
+            for g in 0..50 {
+                let pop = xnes.ask(&mut stream(1, "ask", g));
+                let fitness: Vec<f64> = pop
+                    .iter()
+                    .map(|x| {
+                        -x.iter()
+                            .enumerate()
+                            .map(|(i, v)| (i + 1) as f64 * v * v)
+                            .sum::<f64>()
+                    })
+                    .collect();
+                xnes.tell(&fitness);
+            }
+            let det = Mat::from_fn(d, d, |i, j| xnes.b[j * d + i]).determinant();
+            assert!((det - 1.0).abs() < 1e-9, "{variant:?}: det B = {det}");
         }
-        let b = Mat::from_fn(d, d, |i, j| xnes.b[i * d + j]);
-        let det = b.determinant();
-        assert!((det - 1.0).abs() < 1e-9, "det B = {det}");
-    }
-
-    #[test]
-    fn serialised_state_continues_identically() {
-        let d = 4;
-        let sphere = |pop: &[Vec<f64>]| -> Vec<f64> {
-            pop.iter()
-                .map(|x| -x.iter().map(|v| v * v).sum::<f64>())
-                .collect()
-        };
-        let mut a = Xnes::new(vec![0.5; d], XnesParams::defaults(d));
-        for g in 0..10 {
-            let pop = a.ask(&mut stream(2, "ask", g));
-            a.tell(&sphere(&pop));
-        }
-        let mut b: Xnes = serde_json::from_str(&serde_json::to_string(&a).unwrap()).unwrap();
-        for g in 10..20 {
-            let (pa, pb) = (
-                a.ask(&mut stream(2, "ask", g)),
-                b.ask(&mut stream(2, "ask", g)),
-            );
-            assert_eq!(pa, pb);
-            a.tell(&sphere(&pa));
-            b.tell(&sphere(&pb));
-        }
-        assert_eq!(a, b);
     }
 }

@@ -6,11 +6,16 @@
 //! an [`Experiment`]. The resolved file is what a run writes to its `config.toml`.
 
 use crate::net::{Activation, NetworkKind, NetworkSpec};
-use crate::optim::{Optimizer, Xnes, XnesParams};
+mod algorithm;
+
+pub use algorithm::{
+    Algorithm, AlgorithmConfig, CmaesConfig, OpenAiEsConfig, SnesConfig, SssConfig, XnesConfig,
+};
+
+use crate::optim::Optimizer;
 use crate::problems::Problem;
 use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
 use crate::seed::stream;
-use rand::RngExt as _;
 use serde::{Deserialize, Serialize};
 
 /// A mistake in an experiment file or an override.
@@ -69,6 +74,23 @@ impl Default for ProblemConfig {
 }
 
 impl ProblemConfig {
+    /// The `[problem]` section from its TOML table.
+    fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
+        let name = take_name(&mut table, "problem", "double-pole", origin)?;
+        let body = toml::Value::Table(table);
+        match name.as_str() {
+            "double-pole" => Ok(ProblemConfig::DoublePole(deserialize_section(
+                body, "problem.", origin,
+            )?)),
+            other => Err(ConfigError::Invalid {
+                origin: origin.into(),
+                key: "problem.name".into(),
+                value: format!("{other:?}"),
+                expected: "double-pole".into(),
+            }),
+        }
+    }
+
     /// The same problem with its defaults filled in.
     pub fn resolved(&self) -> Self {
         match self {
@@ -122,11 +144,11 @@ impl ProblemConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ControllerConfig {
-    /// `fully-recurrent` (default), `elman` or `feed-forward`.
+    /// `fully-recurrent` (default), `elman`, `feed-forward` or `lstm`.
     pub kind: NetworkKind,
     /// Hidden neurons (10).
     pub hidden: i64,
-    /// Hidden activation: `tanh` (default), `logistic` or `linear`.
+    /// Hidden activation: `tanh` (default), `logistic` or `linear` (not used by `lstm`).
     pub activation: Activation,
     /// Output activation: `tanh` (default), `logistic` or `linear`.
     pub output_activation: Activation,
@@ -141,39 +163,6 @@ impl Default for ControllerConfig {
             output_activation: Activation::Tanh,
         }
     }
-}
-
-/// The `[algorithm]` section, chosen by `algorithm.name`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "name", rename_all = "kebab-case")]
-pub enum AlgorithmConfig {
-    /// xNES (`xnes`, the default).
-    Xnes(XnesConfig),
-}
-
-impl Default for AlgorithmConfig {
-    fn default() -> Self {
-        AlgorithmConfig::Xnes(XnesConfig::default())
-    }
-}
-
-/// xNES settings; the learning rates and λ default to the reference's values for the
-/// network's dimension d.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct XnesConfig {
-    /// λ, candidates per generation (default `4 + ⌊3 ln d⌋`).
-    pub population: Option<i64>,
-    /// η_μ (default 1).
-    pub eta_mu: Option<f64>,
-    /// η_σ (default `3(3 + ln d)/(5 d √d)`).
-    pub eta_sigma: Option<f64>,
-    /// η_B (default as η_σ).
-    pub eta_b: Option<f64>,
-    /// σ0 (default 1).
-    pub sigma0: Option<f64>,
-    /// The initial centre is uniform in ±this (default 1, as in the paper).
-    pub init_range: Option<f64>,
 }
 
 /// The `[method]` section: the paper's robust-optimization method.
@@ -266,7 +255,7 @@ pub struct Experiment {
 }
 
 /// The embedded default experiment, the one `rone run` runs without a file.
-pub const DEFAULT_EXPERIMENT: &str = include_str!("../../../examples/default.toml");
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../../../../examples/default.toml");
 
 /// A deserialisation error as "in `section.key`: what was wrong", with `prefix` before
 /// the path (for documents nested in others). Only the first line of the message is
@@ -295,9 +284,41 @@ pub(crate) fn describe_schema_error<E: std::fmt::Display>(
     }
 }
 
+/// Deserialises `value`, naming in an error the key's path after `prefix` (such as
+/// `"algorithm."`) and `origin`.
+pub(crate) fn deserialize_section<T: serde::de::DeserializeOwned>(
+    value: toml::Value,
+    prefix: &str,
+    origin: &str,
+) -> Result<T, ConfigError> {
+    serde_path_to_error::deserialize(value).map_err(|e| ConfigError::Schema {
+        origin: origin.into(),
+        message: describe_schema_error(e, prefix),
+    })
+}
+
+/// Takes the `name` key out of a section chosen by it, defaulting to `default`.
+pub(crate) fn take_name(
+    table: &mut toml::Table,
+    section: &str,
+    default: &str,
+    origin: &str,
+) -> Result<String, ConfigError> {
+    match table.remove("name") {
+        None => Ok(default.into()),
+        Some(toml::Value::String(name)) => Ok(name),
+        Some(other) => Err(ConfigError::Invalid {
+            origin: origin.into(),
+            key: format!("{section}.name"),
+            value: other.to_string(),
+            expected: "a name in quotes".into(),
+        }),
+    }
+}
+
 /// Parses `value` as a TOML value, or takes it as a string when it is not one
 /// (`--set problem.variant=classic-markov` needs no quotes).
-fn parse_value(value: &str) -> toml::Value {
+pub(crate) fn parse_value(value: &str) -> toml::Value {
     toml::from_str::<toml::Table>(&format!("v = {value}"))
         .ok()
         .and_then(|mut t| t.remove("v"))
@@ -342,19 +363,26 @@ impl ExperimentFile {
         for text in overrides {
             apply_override(&mut table, text)?;
         }
-        // The selecting keys are optional too.
-        for (section, default) in [("problem", "double-pole"), ("algorithm", "xnes")] {
-            if let Some(toml::Value::Table(t)) = table.get_mut(section) {
-                t.entry("name")
-                    .or_insert_with(|| toml::Value::String(default.into()));
-            }
-        }
-        serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            ConfigError::Schema {
+        // The sections chosen by a name are read on their own, so that an error names
+        // its key's full path (serde loses it inside a tagged enum).
+        let section = |table: &mut toml::Table, name: &str| match table.remove(name) {
+            Some(toml::Value::Table(t)) => Ok(Some(t)),
+            Some(_) => Err(ConfigError::Schema {
                 origin: origin.into(),
-                message: describe_schema_error(e, ""),
-            }
-        })
+                message: format!("`{name}` must be a section ([{name}])"),
+            }),
+            None => Ok(None),
+        };
+        let problem = section(&mut table, "problem")?;
+        let algorithm = section(&mut table, "algorithm")?;
+        let mut file: ExperimentFile = deserialize_section(toml::Value::Table(table), "", origin)?;
+        if let Some(t) = problem {
+            file.problem = ProblemConfig::from_table(t, origin)?;
+        }
+        if let Some(t) = algorithm {
+            file.algorithm = AlgorithmConfig::from_table(t, origin)?;
+        }
+        Ok(file)
     }
 
     /// Validates every value and fills in every default.
@@ -428,38 +456,9 @@ impl ExperimentFile {
             output_activation: self.controller.output_activation,
         };
         let d = network.parameter_count();
-        let algorithm = match &self.algorithm {
-            AlgorithmConfig::Xnes(x) => {
-                let defaults = XnesParams::defaults(d);
-                let population = x.population.unwrap_or(defaults.population as i64);
-                if population < 2 {
-                    return Err(invalid("algorithm.population", &population, "at least 2"));
-                }
-                let params = XnesParams {
-                    population: population as usize,
-                    eta_mu: x.eta_mu.unwrap_or(defaults.eta_mu),
-                    eta_sigma: x.eta_sigma.unwrap_or(defaults.eta_sigma),
-                    eta_b: x.eta_b.unwrap_or(defaults.eta_b),
-                    sigma0: x.sigma0.unwrap_or(defaults.sigma0),
-                };
-                for (key, value) in [
-                    ("algorithm.eta_mu", params.eta_mu),
-                    ("algorithm.eta_sigma", params.eta_sigma),
-                    ("algorithm.eta_b", params.eta_b),
-                    ("algorithm.sigma0", params.sigma0),
-                ] {
-                    if !(value.is_finite() && value > 0.0) {
-                        return Err(invalid(key, &value, "a positive number"));
-                    }
-                }
-                let init_range = x.init_range.unwrap_or(1.0);
-                if !(init_range.is_finite() && init_range >= 0.0) {
-                    return Err(invalid("algorithm.init_range", &init_range, "a number ≥ 0"));
-                }
-                Algorithm::Xnes { params, init_range }
-            }
-        };
-        let generation = (algorithm.population() * m.nee as usize + m.nve as usize) as i64;
+        let algorithm = self.algorithm.resolve(d, origin)?;
+        let generation =
+            (algorithm.candidates_per_generation() * m.nee as usize + m.nve as usize) as i64;
         if m.budget < generation {
             return Err(invalid(
                 "method.budget",
@@ -510,50 +509,8 @@ impl Experiment {
     /// The optimizer, with its initial state drawn from the stream `("init", 0)`.
     pub fn optimizer(&self) -> Box<dyn Optimizer> {
         let d = self.network.parameter_count();
-        let mut rng = stream(self.seed, "init", 0);
-        match &self.algorithm {
-            Algorithm::Xnes { params, init_range } => {
-                let mean = (0..d)
-                    .map(|_| init_range * rng.random_range(-1.0..=1.0))
-                    .collect();
-                Box::new(Xnes::new(mean, params.clone()))
-            }
-        }
-    }
-}
-
-/// An optimizer's resolved parameters.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Algorithm {
-    /// xNES, its centre initialised uniformly in ±`init_range`.
-    Xnes {
-        /// The static parameters.
-        params: XnesParams,
-        /// Half-width of the initial centre's range.
-        init_range: f64,
-    },
-}
-
-impl Algorithm {
-    /// Candidates per generation.
-    pub fn population(&self) -> usize {
-        match self {
-            Algorithm::Xnes { params, .. } => params.population,
-        }
-    }
-
-    /// The `[algorithm]` section with every value filled in.
-    fn to_config(&self) -> AlgorithmConfig {
-        match self {
-            Algorithm::Xnes { params, init_range } => AlgorithmConfig::Xnes(XnesConfig {
-                population: Some(params.population as i64),
-                eta_mu: Some(params.eta_mu),
-                eta_sigma: Some(params.eta_sigma),
-                eta_b: Some(params.eta_b),
-                sigma0: Some(params.sigma0),
-                init_range: Some(*init_range),
-            }),
-        }
+        self.algorithm
+            .optimizer(d, &mut stream(self.seed, "init", 0))
     }
 }
 
@@ -631,6 +588,122 @@ mod tests {
         }
         assert!(error("[method\n", &[]).contains("not valid TOML"));
         assert!(error("", &["budget"]).contains("section.key=value"));
+    }
+
+    #[test]
+    fn every_algorithm_resolves_and_reloads_to_the_same_experiment() {
+        for settings in [
+            &["algorithm.name=xnes", "algorithm.variant=lab"][..],
+            &["algorithm.name=snes"],
+            &["algorithm.name=snes", "algorithm.variant=lab"],
+            &["algorithm.name=cmaes"],
+            &["algorithm.name=cmaes", "algorithm.active=true"],
+            &["algorithm.name=cmaes", "algorithm.variant=lab"],
+            &["algorithm.name=sss", "algorithm.perturbation=gaussian"],
+            &["algorithm.name=openai-es", "algorithm.weight_decay=0.005"],
+            &["algorithm.name=openai-es", "controller.kind=lstm"],
+        ] {
+            let settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
+            let e = Experiment::load("", "t", &settings).unwrap();
+            let again = Experiment::load(&e.to_toml(), "config.toml", &[]).unwrap();
+            assert_eq!(e, again, "{settings:?}");
+        }
+        let e = Experiment::load("", "t", &["algorithm.name=cmaes".into()]).unwrap();
+        let toml = e.to_toml();
+        for key in [
+            "c_sigma",
+            "d_sigma",
+            "c_c",
+            "c_1",
+            "c_mu",
+            "eigen_interval",
+            "active = false",
+        ] {
+            assert!(toml.contains(key), "config.toml lacks {key}:\n{toml}");
+        }
+    }
+
+    #[test]
+    fn lstm_controller_has_541_parameters() {
+        let e = Experiment::load("[controller]\nkind = \"lstm\"\n", "t", &[]).unwrap();
+        assert_eq!(e.network.parameter_count(), 541);
+    }
+
+    #[test]
+    fn bad_algorithm_parameters_name_the_key_and_the_range() {
+        for (settings, key, expected) in [
+            (
+                &["algorithm.population=1"][..],
+                "algorithm.population",
+                "≥ 2",
+            ),
+            (
+                &[
+                    "algorithm.name=cmaes",
+                    "algorithm.population=10",
+                    "algorithm.parents=11",
+                ],
+                "algorithm.parents",
+                "at most the population λ = 10",
+            ),
+            (
+                &["algorithm.sigma0=0"],
+                "algorithm.sigma0",
+                "a positive number",
+            ),
+            (
+                &["algorithm.name=cmaes", "algorithm.sigma0=-1"],
+                "algorithm.sigma0",
+                "a positive number",
+            ),
+            (
+                &["algorithm.name=sss", "algorithm.mutation_rate=1.5"],
+                "algorithm.mutation_rate",
+                "[0, 1]",
+            ),
+            (
+                &["algorithm.name=sss", "algorithm.mutation_rate=-0.1"],
+                "algorithm.mutation_rate",
+                "[0, 1]",
+            ),
+            (
+                &["algorithm.name=sss", "algorithm.parents=0"],
+                "algorithm.parents",
+                "≥ 1",
+            ),
+            (
+                &["algorithm.name=openai-es", "algorithm.beta2=1.0"],
+                "algorithm.beta2",
+                "[0, 1)",
+            ),
+            (
+                &[
+                    "algorithm.name=cmaes",
+                    "algorithm.variant=lab",
+                    "algorithm.active=true",
+                ],
+                "algorithm.active",
+                "lab",
+            ),
+            (
+                &["algorithm.name=cmaes", "algorithm.c_1=2"],
+                "algorithm.c_1",
+                "(0, 1]",
+            ),
+        ] {
+            let e = error("", settings);
+            assert!(e.contains(key) && e.contains(expected), "{settings:?}: {e}");
+        }
+        let e = error("", &["algorithm.variant=pybrain"]);
+        assert!(
+            e.contains("algorithm.variant")
+                && e.contains("pybrain")
+                && e.contains("textbook")
+                && e.contains("lab"),
+            "{e}"
+        );
+        let e = error("", &["algorithm.name=sss", "algorithm.sigma0=1"]);
+        assert!(e.contains("sigma0") && e.contains("mutation_rate"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,506 @@
+//! The `[algorithm]` section: which optimizer, with which parameters. Every key is
+//! optional; the defaults are each reference's, computed for the network's dimension d
+//! (see each optimizer's docs), and the resolved values are written to a run's
+//! `config.toml`.
+//!
+//! `init_range` (distribution methods): the initial centre is uniform in ±init_range
+//! (default 1, the paper's section 2.4: "initialized in the range [−1.0, 1.0]"), the
+//! weights unbounded. SSS initialises and bounds its genes by its `weight_range` (8).
+
+use super::{ConfigError, deserialize_section, parse_value, take_name};
+use crate::optim::{
+    Cmaes, CmaesParams, Mutation, OpenAiEs, OpenAiEsParams, Optimizer, Snes, SnesParams, Sss,
+    SssParams, Variant, Xnes, XnesParams,
+};
+use crate::seed::Rng;
+use rand::RngExt as _;
+use serde::{Deserialize, Serialize};
+
+/// The `[algorithm]` section as written, chosen by `algorithm.name`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "name", rename_all = "kebab-case")]
+pub enum AlgorithmConfig {
+    /// xNES (`xnes`, the default).
+    Xnes(XnesConfig),
+    /// sNES (`snes`).
+    Snes(SnesConfig),
+    /// CMA-ES (`cmaes`).
+    Cmaes(CmaesConfig),
+    /// The stochastic steady state (μ+μ) strategy (`sss`).
+    Sss(SssConfig),
+    /// OpenAI-ES (`openai-es`).
+    #[serde(rename = "openai-es")]
+    OpenAiEs(OpenAiEsConfig),
+}
+
+impl Default for AlgorithmConfig {
+    fn default() -> Self {
+        AlgorithmConfig::Xnes(XnesConfig::default())
+    }
+}
+
+/// xNES keys ([`XnesParams`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct XnesConfig {
+    pub variant: Option<Variant>,
+    pub population: Option<i64>,
+    pub eta_mu: Option<f64>,
+    pub eta_sigma: Option<f64>,
+    pub eta_b: Option<f64>,
+    pub sigma0: Option<f64>,
+    pub init_range: Option<f64>,
+}
+
+/// sNES keys ([`SnesParams`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct SnesConfig {
+    pub variant: Option<Variant>,
+    pub population: Option<i64>,
+    pub eta_mu: Option<f64>,
+    pub eta_sigma: Option<f64>,
+    pub sigma0: Option<f64>,
+    pub init_range: Option<f64>,
+}
+
+/// CMA-ES keys ([`CmaesParams`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct CmaesConfig {
+    pub variant: Option<Variant>,
+    pub population: Option<i64>,
+    pub parents: Option<i64>,
+    pub sigma0: Option<f64>,
+    pub c_sigma: Option<f64>,
+    pub d_sigma: Option<f64>,
+    pub c_c: Option<f64>,
+    pub c_1: Option<f64>,
+    pub c_mu: Option<f64>,
+    pub active: Option<bool>,
+    pub eigen_interval: Option<i64>,
+    pub init_range: Option<f64>,
+}
+
+/// SSS keys ([`SssParams`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct SssConfig {
+    pub parents: Option<i64>,
+    pub mutation_rate: Option<f64>,
+    pub replace_probability: Option<f64>,
+    pub perturbation: Option<Mutation>,
+    pub perturbation_size: Option<f64>,
+    pub weight_range: Option<f64>,
+    pub fitness_noise: Option<f64>,
+}
+
+/// OpenAI-ES keys ([`OpenAiEsParams`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+#[allow(missing_docs)]
+pub struct OpenAiEsConfig {
+    pub samples: Option<i64>,
+    pub noise_std: Option<f64>,
+    pub step: Option<f64>,
+    pub beta1: Option<f64>,
+    pub beta2: Option<f64>,
+    pub epsilon: Option<f64>,
+    pub weight_decay: Option<f64>,
+    pub evaluate_centre: Option<bool>,
+    pub init_range: Option<f64>,
+}
+
+/// An optimizer with every parameter resolved. It serialises (tagged by `name`, the
+/// parameters flattened) to exactly the keys of its [`AlgorithmConfig`].
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "name", rename_all = "kebab-case")]
+pub enum Algorithm {
+    /// xNES, its centre uniform in ±`init_range`.
+    Xnes {
+        /// The parameters.
+        #[serde(flatten)]
+        params: XnesParams,
+        /// Half-width of the initial centre's range.
+        init_range: f64,
+    },
+    /// sNES, its centre uniform in ±`init_range`.
+    Snes {
+        /// The parameters.
+        #[serde(flatten)]
+        params: SnesParams,
+        /// Half-width of the initial centre's range.
+        init_range: f64,
+    },
+    /// CMA-ES, its mean uniform in ±`init_range`.
+    Cmaes {
+        /// The parameters.
+        #[serde(flatten)]
+        params: CmaesParams,
+        /// Half-width of the initial mean's range.
+        init_range: f64,
+    },
+    /// SSS, its parents uniform in ±`weight_range`.
+    Sss {
+        /// The parameters.
+        #[serde(flatten)]
+        params: SssParams,
+    },
+    /// OpenAI-ES, its centre uniform in ±`init_range`.
+    #[serde(rename = "openai-es")]
+    OpenAiEs {
+        /// The parameters.
+        #[serde(flatten)]
+        params: OpenAiEsParams,
+        /// Half-width of the initial centre's range.
+        init_range: f64,
+    },
+}
+
+/// Checks values against their allowed ranges, naming `algorithm.<key>` on failure.
+struct Check<'a> {
+    origin: &'a str,
+}
+
+impl Check<'_> {
+    fn invalid(&self, key: &str, value: impl std::fmt::Display, expected: &str) -> ConfigError {
+        ConfigError::Invalid {
+            origin: self.origin.into(),
+            key: format!("algorithm.{key}"),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+
+    /// A count of at least `min`.
+    fn count(
+        &self,
+        key: &str,
+        value: Option<i64>,
+        default: usize,
+        min: i64,
+    ) -> Result<usize, ConfigError> {
+        match value {
+            Some(v) if v < min => Err(self.invalid(key, v, &format!("an integer ≥ {min}"))),
+            Some(v) => Ok(v as usize),
+            None => Ok(default),
+        }
+    }
+
+    /// A finite number in `low..high` (each end open or closed as `closed` says).
+    fn number(
+        &self,
+        key: &str,
+        value: Option<f64>,
+        default: f64,
+        (low, high): (f64, f64),
+        (low_closed, high_closed): (bool, bool),
+    ) -> Result<f64, ConfigError> {
+        let v = value.unwrap_or(default);
+        let above = if low_closed { v >= low } else { v > low };
+        let below = if high_closed { v <= high } else { v < high };
+        if v.is_finite() && above && below {
+            return Ok(v);
+        }
+        let expected = match (low, high.is_finite()) {
+            (0.0, false) if !low_closed => "a positive number".to_string(),
+            (0.0, false) => "a number ≥ 0".to_string(),
+            _ => format!(
+                "a number in {}{low}, {high}{}",
+                if low_closed { "[" } else { "(" },
+                if high_closed { "]" } else { ")" }
+            ),
+        };
+        Err(self.invalid(key, v, &expected))
+    }
+
+    fn positive(&self, key: &str, value: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+        self.number(key, value, default, (0.0, f64::INFINITY), (false, false))
+    }
+
+    fn non_negative(
+        &self,
+        key: &str,
+        value: Option<f64>,
+        default: f64,
+    ) -> Result<f64, ConfigError> {
+        self.number(key, value, default, (0.0, f64::INFINITY), (true, false))
+    }
+
+    fn probability(&self, key: &str, value: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+        self.number(key, value, default, (0.0, 1.0), (true, true))
+    }
+
+    fn rate(&self, key: &str, value: Option<f64>, default: f64) -> Result<f64, ConfigError> {
+        self.number(key, value, default, (0.0, 1.0), (false, true))
+    }
+
+    fn init_range(&self, value: Option<f64>) -> Result<f64, ConfigError> {
+        self.non_negative("init_range", value, 1.0)
+    }
+}
+
+impl AlgorithmConfig {
+    /// Validates the section and resolves its defaults for dimension `d`.
+    pub fn resolve(&self, d: usize, origin: &str) -> Result<Algorithm, ConfigError> {
+        let check = Check { origin };
+        Ok(match self {
+            AlgorithmConfig::Xnes(x) => {
+                let variant = x.variant.unwrap_or_default();
+                let default = XnesParams::defaults(d, variant);
+                Algorithm::Xnes {
+                    params: XnesParams {
+                        variant,
+                        population: check.count(
+                            "population",
+                            x.population,
+                            default.population,
+                            2,
+                        )?,
+                        eta_mu: check.positive("eta_mu", x.eta_mu, default.eta_mu)?,
+                        eta_sigma: check.positive("eta_sigma", x.eta_sigma, default.eta_sigma)?,
+                        eta_b: check.positive("eta_b", x.eta_b, default.eta_b)?,
+                        sigma0: check.positive("sigma0", x.sigma0, default.sigma0)?,
+                    },
+                    init_range: check.init_range(x.init_range)?,
+                }
+            }
+            AlgorithmConfig::Snes(x) => {
+                let variant = x.variant.unwrap_or_default();
+                let default = SnesParams::defaults(d, variant);
+                Algorithm::Snes {
+                    params: SnesParams {
+                        variant,
+                        population: check.count(
+                            "population",
+                            x.population,
+                            default.population,
+                            2,
+                        )?,
+                        eta_mu: check.positive("eta_mu", x.eta_mu, default.eta_mu)?,
+                        eta_sigma: check.positive("eta_sigma", x.eta_sigma, default.eta_sigma)?,
+                        sigma0: check.positive("sigma0", x.sigma0, default.sigma0)?,
+                    },
+                    init_range: check.init_range(x.init_range)?,
+                }
+            }
+            AlgorithmConfig::Cmaes(x) => {
+                let variant = x.variant.unwrap_or_default();
+                let lambda_default = CmaesParams::defaults(d, variant).population;
+                let population = check.count("population", x.population, lambda_default, 2)?;
+                let parents = check.count("parents", x.parents, population / 2, 1)?;
+                if parents > population {
+                    return Err(check.invalid(
+                        "parents",
+                        parents,
+                        &format!("at most the population λ = {population}"),
+                    ));
+                }
+                let default = CmaesParams::for_population(d, variant, population, parents);
+                let active = x.active.unwrap_or(false);
+                if active && variant == Variant::Lab {
+                    return Err(check.invalid(
+                        "active",
+                        active,
+                        "false with variant = \"lab\" (the lab code has no active update)",
+                    ));
+                }
+                let eigen_interval = check.count(
+                    "eigen_interval",
+                    x.eigen_interval,
+                    default.eigen_interval as usize,
+                    1,
+                )? as u64;
+                Algorithm::Cmaes {
+                    params: CmaesParams {
+                        variant,
+                        population,
+                        parents,
+                        sigma0: check.positive("sigma0", x.sigma0, default.sigma0)?,
+                        c_sigma: check.rate("c_sigma", x.c_sigma, default.c_sigma)?,
+                        d_sigma: check.positive("d_sigma", x.d_sigma, default.d_sigma)?,
+                        c_c: check.rate("c_c", x.c_c, default.c_c)?,
+                        c_1: check.rate("c_1", x.c_1, default.c_1)?,
+                        c_mu: check.rate("c_mu", x.c_mu, default.c_mu)?,
+                        active,
+                        eigen_interval,
+                    },
+                    init_range: check.init_range(x.init_range)?,
+                }
+            }
+            AlgorithmConfig::Sss(x) => {
+                let default = SssParams::default();
+                Algorithm::Sss {
+                    params: SssParams {
+                        parents: check.count("parents", x.parents, default.parents, 1)?,
+                        mutation_rate: check.probability(
+                            "mutation_rate",
+                            x.mutation_rate,
+                            default.mutation_rate,
+                        )?,
+                        replace_probability: check.probability(
+                            "replace_probability",
+                            x.replace_probability,
+                            default.replace_probability,
+                        )?,
+                        perturbation: x.perturbation.unwrap_or(default.perturbation),
+                        perturbation_size: check.non_negative(
+                            "perturbation_size",
+                            x.perturbation_size,
+                            default.perturbation_size,
+                        )?,
+                        weight_range: check.positive(
+                            "weight_range",
+                            x.weight_range,
+                            default.weight_range,
+                        )?,
+                        fitness_noise: check.non_negative(
+                            "fitness_noise",
+                            x.fitness_noise,
+                            default.fitness_noise,
+                        )?,
+                    },
+                }
+            }
+            AlgorithmConfig::OpenAiEs(x) => {
+                let default = OpenAiEsParams::default();
+                let beta = |key, value, default| {
+                    check.number(key, value, default, (0.0, 1.0), (true, false))
+                };
+                Algorithm::OpenAiEs {
+                    params: OpenAiEsParams {
+                        samples: check.count("samples", x.samples, default.samples, 1)?,
+                        noise_std: check.positive("noise_std", x.noise_std, default.noise_std)?,
+                        step: check.positive("step", x.step, default.step)?,
+                        beta1: beta("beta1", x.beta1, default.beta1)?,
+                        beta2: beta("beta2", x.beta2, default.beta2)?,
+                        epsilon: check.positive("epsilon", x.epsilon, default.epsilon)?,
+                        weight_decay: check.non_negative(
+                            "weight_decay",
+                            x.weight_decay,
+                            default.weight_decay,
+                        )?,
+                        evaluate_centre: x.evaluate_centre.unwrap_or(default.evaluate_centre),
+                    },
+                    init_range: check.init_range(x.init_range)?,
+                }
+            }
+        })
+    }
+}
+
+impl Algorithm {
+    /// Candidates evaluated per generation (an evaluated centre included).
+    pub fn candidates_per_generation(&self) -> usize {
+        match self {
+            Algorithm::Xnes { params, .. } => params.population,
+            Algorithm::Snes { params, .. } => params.population,
+            Algorithm::Cmaes { params, .. } => params.population,
+            Algorithm::Sss { params } => 2 * params.parents,
+            Algorithm::OpenAiEs { params, .. } => {
+                2 * params.samples + usize::from(params.evaluate_centre)
+            }
+        }
+    }
+
+    /// The `[algorithm]` section with every value filled in.
+    pub fn to_config(&self) -> AlgorithmConfig {
+        let value = serde_json::to_value(self).expect("an algorithm always serialises");
+        serde_json::from_value(value).expect("resolved parameters carry the section's keys")
+    }
+
+    /// The optimizer for `d` parameters, its initial state drawn from `rng`.
+    pub fn optimizer(&self, d: usize, rng: &mut Rng) -> Box<dyn Optimizer> {
+        self.optimizer_from(d, None, rng)
+    }
+
+    /// The optimizer for `d` parameters starting at `start` (the centre of a
+    /// distribution, or every SSS parent), or, without it, initialised from `rng`.
+    pub fn optimizer_from(
+        &self,
+        d: usize,
+        start: Option<&[f64]>,
+        rng: &mut Rng,
+    ) -> Box<dyn Optimizer> {
+        if let (Algorithm::Sss { params }, Some(start)) = (self, start) {
+            let parents = vec![start.to_vec(); params.parents];
+            return Box::new(Sss::from_parents(parents, params.clone()));
+        }
+        let mut centre = |range: f64| -> Vec<f64> {
+            match start {
+                Some(start) => start.to_vec(),
+                None => (0..d)
+                    .map(|_| range * rng.random_range(-1.0..=1.0))
+                    .collect(),
+            }
+        };
+        match self {
+            Algorithm::Xnes { params, init_range } => {
+                Box::new(Xnes::new(centre(*init_range), params.clone()))
+            }
+            Algorithm::Snes { params, init_range } => {
+                Box::new(Snes::new(centre(*init_range), params.clone()))
+            }
+            Algorithm::Cmaes { params, init_range } => {
+                Box::new(Cmaes::new(centre(*init_range), params.clone()))
+            }
+            Algorithm::OpenAiEs { params, init_range } => {
+                Box::new(OpenAiEs::new(centre(*init_range), params.clone()))
+            }
+            Algorithm::Sss { params } => Box::new(Sss::new(d, params.clone(), rng)),
+        }
+    }
+}
+
+impl AlgorithmConfig {
+    /// The names of the algorithms.
+    pub const NAMES: [&'static str; 5] = ["xnes", "snes", "cmaes", "sss", "openai-es"];
+
+    /// The `[algorithm]` section from its TOML table.
+    pub(crate) fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
+        let name = take_name(&mut table, "algorithm", "xnes", origin)?;
+        let body = toml::Value::Table(table);
+        let prefix = "algorithm.";
+        Ok(match name.as_str() {
+            "xnes" => AlgorithmConfig::Xnes(deserialize_section(body, prefix, origin)?),
+            "snes" => AlgorithmConfig::Snes(deserialize_section(body, prefix, origin)?),
+            "cmaes" => AlgorithmConfig::Cmaes(deserialize_section(body, prefix, origin)?),
+            "sss" => AlgorithmConfig::Sss(deserialize_section(body, prefix, origin)?),
+            "openai-es" => AlgorithmConfig::OpenAiEs(deserialize_section(body, prefix, origin)?),
+            other => {
+                return Err(ConfigError::Invalid {
+                    origin: origin.into(),
+                    key: "algorithm.name".into(),
+                    value: format!("{other:?}"),
+                    expected: format!("one of {}", Self::NAMES.join(", ")),
+                });
+            }
+        })
+    }
+
+    /// The section `name = "<name>"` with `settings` of the form `key=value` (keys of the
+    /// section, with or without the `algorithm.` prefix), as `rone functions` takes them;
+    /// `origin` names where they came from in errors.
+    pub fn from_settings(
+        name: &str,
+        settings: &[String],
+        origin: &str,
+    ) -> Result<Self, ConfigError> {
+        let mut table = toml::Table::new();
+        table.insert("name".into(), toml::Value::String(name.into()));
+        for text in settings {
+            let (key, value) = text.split_once('=').ok_or_else(|| ConfigError::Override {
+                text: text.clone(),
+                message: "expected key=value".into(),
+            })?;
+            let key = key.trim();
+            let key = key.strip_prefix("algorithm.").unwrap_or(key);
+            table.insert(key.into(), parse_value(value.trim()));
+        }
+        Self::from_table(table, origin)
+    }
+}

@@ -1,0 +1,112 @@
+//! The dense linear algebra of the matrix-adapting optimizers (CMA-ES and xNES), on
+//! column-major `n×n` matrices stored as plain `Vec<f64>` so that an optimizer's state
+//! serialises as it is. The heavy operations go through faer, sequentially, so results
+//! are the same on every run.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par, Side};
+
+/// The `n×n` identity, column-major.
+pub fn identity(n: usize) -> Vec<f64> {
+    let mut m = vec![0.0; n * n];
+    for i in 0..n {
+        m[i * n + i] = 1.0;
+    }
+    m
+}
+
+/// A read-only faer view of a column-major `rows×cols` matrix.
+pub fn view(data: &[f64], rows: usize, cols: usize) -> MatRef<'_, f64> {
+    MatRef::from_column_major_slice(data, rows, cols)
+}
+
+/// A mutable faer view of a column-major `rows×cols` matrix.
+pub fn view_mut(data: &mut [f64], rows: usize, cols: usize) -> MatMut<'_, f64> {
+    MatMut::from_column_major_slice_mut(data, rows, cols)
+}
+
+/// `dst ← beta·dst + alpha·lhs·rhs` with `beta` 0 (`Accum::Replace`) or 1 (`Accum::Add`).
+pub fn multiply(
+    dst: MatMut<'_, f64>,
+    accum: Accum,
+    lhs: MatRef<'_, f64>,
+    rhs: MatRef<'_, f64>,
+    alpha: f64,
+) {
+    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
+}
+
+/// The eigendecomposition of the symmetric `n×n` matrix `a` (its lower half is read):
+/// eigenvalues in nondecreasing order and the unit eigenvectors as the columns of a
+/// column-major matrix. `None` if `a` holds a non-finite value.
+pub fn symmetric_eigen(a: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
+    if !a.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let eigen = view(a, n, n).self_adjoint_eigen(Side::Lower).ok()?;
+    let values = eigen.S().column_vector().iter().copied().collect();
+    let u = eigen.U();
+    let mut vectors = vec![0.0; n * n];
+    for j in 0..n {
+        for i in 0..n {
+            vectors[j * n + i] = u[(i, j)];
+        }
+    }
+    Some((values, vectors))
+}
+
+/// `expm(a)` of the symmetric `n×n` matrix `a`, by its eigendecomposition
+/// `U diag(exp λ) Uᵀ`; `None` if `a` holds a non-finite value.
+pub fn symmetric_expm(a: &[f64], n: usize) -> Option<Vec<f64>> {
+    let (values, vectors) = symmetric_eigen(a, n)?;
+    let mut scaled = vectors.clone();
+    for (j, value) in values.iter().enumerate() {
+        let e = value.exp();
+        scaled[j * n..(j + 1) * n].iter_mut().for_each(|v| *v *= e);
+    }
+    let mut out = vec![0.0; n * n];
+    multiply(
+        view_mut(&mut out, n, n),
+        Accum::Replace,
+        view(&scaled, n, n),
+        view(&vectors, n, n).transpose(),
+        1.0,
+    );
+    Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expm_of_a_diagonal_and_a_rotation_generator() {
+        let n = 2;
+        let e = symmetric_expm(&[1.0, 0.0, 0.0, -2.0], n).unwrap();
+        for (got, want) in e.iter().zip([1f64.exp(), 0.0, 0.0, (-2f64).exp()]) {
+            assert!((got - want).abs() < 1e-12);
+        }
+        // expm([[0, t], [t, 0]]) = [[cosh t, sinh t], [sinh t, cosh t]]
+        let t: f64 = 0.7;
+        let e = symmetric_expm(&[0.0, t, t, 0.0], n).unwrap();
+        for (got, want) in e.iter().zip([t.cosh(), t.sinh(), t.sinh(), t.cosh()]) {
+            assert!((got - want).abs() < 1e-12);
+        }
+        assert!(symmetric_expm(&[f64::NAN, 0.0, 0.0, 1.0], n).is_none());
+    }
+
+    #[test]
+    fn eigenvectors_reconstruct_the_matrix() {
+        let n = 3;
+        let a = [4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0];
+        let (values, vectors) = symmetric_eigen(&a, n).unwrap();
+        for i in 0..n {
+            for j in 0..n {
+                let sum: f64 = (0..n)
+                    .map(|k| vectors[k * n + i] * values[k] * vectors[k * n + j])
+                    .sum();
+                assert!((sum - a[j * n + i]).abs() < 1e-12);
+            }
+        }
+    }
+}

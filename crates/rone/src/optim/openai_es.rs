@@ -1,0 +1,151 @@
+//! OpenAI-ES, the natural-gradient evolution strategy with mirrored sampling and Adam.
+//!
+//! Reference: T. Salimans, J. Ho, X. Chen, S. Sidor, I. Sutskever, "Evolution Strategies
+//! as a Scalable Alternative to Reinforcement Learning", arXiv:1703.03864 (2017), as the
+//! paper's lab runs it in its later toolkit: `samples` mirrored pairs θ ± σε_b,
+//! ε_b ~ N(0, I); centred ranks over all 2·samples scores, mapped to [−0.5, 0.5]; the
+//! weight of pair b is `u(θ+σε_b) − u(θ−σε_b)`; the gradient
+//! `g = Σ_b w_b ε_b / (2·samples)`, optionally `g ← g − weight_decay·θ`; and Adam
+//! (D. P. Kingma, J. Ba, arXiv:1412.6980, Algorithm 1) ascending g with the
+//! bias-corrected step `α √(1−β₂ᵗ)/(1−β₁ᵗ)`.
+//!
+//! The centre θ is evaluated with the samples, on the same conditions (it is the
+//! candidate the lab post-evaluates when it beats the best sample); set
+//! `evaluate_centre = false` to save those episodes.
+
+use crate::optim::shaping::centred_ranks;
+use crate::optim::{Optimizer, standard_normal_matrix};
+use crate::seed::Rng;
+use serde::{Deserialize, Serialize};
+
+/// The static parameters of OpenAI-ES.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OpenAiEsParams {
+    /// Mirrored pairs per generation (`sampleSize`); default 20, so λ = 40.
+    pub samples: usize,
+    /// The noise standard deviation σ (`noiseStdDev`); default 0.02.
+    pub noise_std: f64,
+    /// Adam's step size α; default 0.01.
+    pub step: f64,
+    /// Adam's β₁; default 0.9.
+    pub beta1: f64,
+    /// Adam's β₂; default 0.999.
+    pub beta2: f64,
+    /// Adam's ε; default 1e-8.
+    pub epsilon: f64,
+    /// Weight decay; default 0 (off); the lab's value when on is 0.005.
+    pub weight_decay: f64,
+    /// Whether the centre is evaluated each generation; default true.
+    pub evaluate_centre: bool,
+}
+
+impl Default for OpenAiEsParams {
+    fn default() -> Self {
+        OpenAiEsParams {
+            samples: 20,
+            noise_std: 0.02,
+            step: 0.01,
+            beta1: 0.9,
+            beta2: 0.999,
+            epsilon: 1e-8,
+            weight_decay: 0.0,
+            evaluate_centre: true,
+        }
+    }
+}
+
+/// The state of an OpenAI-ES search; it serialises, so a checkpoint is this struct.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OpenAiEs {
+    /// The static parameters.
+    pub params: OpenAiEsParams,
+    /// The centre θ.
+    pub centre: Vec<f64>,
+    /// Adam's first moment m.
+    first_moment: Vec<f64>,
+    /// Adam's second moment v.
+    second_moment: Vec<f64>,
+    /// Adam steps taken, t.
+    steps: u64,
+    /// The ε_b of the last ask (d×samples, column-major).
+    noise: Vec<f64>,
+}
+
+impl OpenAiEs {
+    /// A search from `centre` with `params`.
+    pub fn new(centre: Vec<f64>, params: OpenAiEsParams) -> Self {
+        let d = centre.len();
+        OpenAiEs {
+            params,
+            centre,
+            first_moment: vec![0.0; d],
+            second_moment: vec![0.0; d],
+            steps: 0,
+            noise: Vec::new(),
+        }
+    }
+}
+
+impl Optimizer for OpenAiEs {
+    /// The pairs θ + σε_b, θ − σε_b, for b = 1…samples.
+    fn ask(&mut self, rng: &mut Rng) -> Vec<Vec<f64>> {
+        let d = self.centre.len();
+        self.noise = standard_normal_matrix(rng, d, self.params.samples);
+        let sigma = self.params.noise_std;
+        self.noise
+            .chunks(d)
+            .flat_map(|eps| {
+                [sigma, -sigma].map(|s| {
+                    self.centre
+                        .iter()
+                        .zip(eps)
+                        .map(|(theta, e)| theta + s * e)
+                        .collect::<Vec<f64>>()
+                })
+            })
+            .collect()
+    }
+
+    fn tell(&mut self, fitness: &[f64]) {
+        let d = self.centre.len();
+        let pairs = self.params.samples;
+        assert_eq!(
+            fitness.len(),
+            2 * pairs,
+            "tell needs one fitness per candidate of the last ask"
+        );
+        let u = centred_ranks(fitness);
+        let mut gradient = vec![0.0; d];
+        for (b, eps) in self.noise.chunks(d).enumerate() {
+            let w = u[2 * b] - u[2 * b + 1];
+            gradient.iter_mut().zip(eps).for_each(|(g, e)| *g += w * e);
+        }
+        let p = &self.params;
+        for (g, theta) in gradient.iter_mut().zip(&self.centre) {
+            *g = *g / (2 * pairs) as f64 - p.weight_decay * theta;
+        }
+        // Adam on −g: θ ← θ − α_t m/(√v + ε)
+        self.steps += 1;
+        let t = self.steps as f64;
+        let alpha = p.step * (1.0 - p.beta2.powf(t)).sqrt() / (1.0 - p.beta1.powf(t));
+        for (i, g) in gradient.iter().enumerate() {
+            let descent = -g;
+            let m = &mut self.first_moment[i];
+            *m = p.beta1 * *m + (1.0 - p.beta1) * descent;
+            let v = &mut self.second_moment[i];
+            *v = p.beta2 * *v + (1.0 - p.beta2) * descent * descent;
+            self.centre[i] -=
+                alpha * self.first_moment[i] / (self.second_moment[i].sqrt() + p.epsilon);
+        }
+        self.noise.clear();
+    }
+
+    /// The noise standard deviation σ, which OpenAI-ES does not adapt.
+    fn step_size(&self) -> f64 {
+        self.params.noise_std
+    }
+
+    fn extra_candidate(&self) -> Option<Vec<f64>> {
+        self.params.evaluate_centre.then(|| self.centre.clone())
+    }
+}

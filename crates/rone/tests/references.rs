@@ -1,0 +1,102 @@
+//! The optimizers on the standard test functions in 10 dimensions, against the reference
+//! medians of spec/algorithms.md (evaluations to f ≤ 1e-8 over 25 seeds; x0 = 0.5·1 for
+//! sphere and ellipsoid, 0 for Rosenbrock; σ0 = 0.5; the default λ and learning rates),
+//! through the same code that `rone functions` runs.
+//!
+//! The tolerance is ±10% of the reference median: the spec's bound for a correct
+//! transcription. Over 25 seeds the median's own spread is a few percent, so a faithful
+//! implementation passes, while a wrong learning rate, weight or update (each of which
+//! moves these numbers by far more) fails. The seeds are fixed, so the test is
+//! deterministic.
+
+use rone::config::AlgorithmConfig;
+use rone::functions::{Benchmark, BenchmarkReport, Function};
+
+fn benchmark(algorithm: &str, function: Function) -> BenchmarkReport {
+    let x0 = if function == Function::Rosenbrock {
+        0.0
+    } else {
+        0.5
+    };
+    let algorithm = AlgorithmConfig::from_settings(algorithm, &["sigma0=0.5".into()], "test")
+        .unwrap()
+        .resolve(10, "test")
+        .unwrap();
+    Benchmark {
+        algorithm,
+        function,
+        dim: 10,
+        runs: 25,
+        target: 1e-8,
+        max_evaluations: 100_000,
+        x0: Some(x0),
+        seed: 0,
+    }
+    .run()
+}
+
+fn check(algorithm: &str, function: Function, reference: f64, at_least_solved: usize) {
+    let report = benchmark(algorithm, function);
+    let median = report.median.expect("some runs are solved");
+    println!(
+        "{algorithm} {function:?}: median {median} evaluations, {} of 25 solved (reference {reference})",
+        report.solved
+    );
+    assert!(
+        report.solved >= at_least_solved,
+        "{algorithm} {function:?}: {} solved",
+        report.solved
+    );
+    let ratio = median / reference;
+    assert!(
+        (0.9..=1.1).contains(&ratio),
+        "{algorithm} {function:?}: median {median}, reference {reference}"
+    );
+}
+
+#[test]
+fn cmaes_sphere() {
+    check("cmaes", Function::Sphere, 1360.0, 25);
+}
+
+#[test]
+fn cmaes_ellipsoid() {
+    check("cmaes", Function::Ellipsoid, 5740.0, 25);
+}
+
+#[test]
+fn cmaes_rosenbrock() {
+    check("cmaes", Function::Rosenbrock, 6015.0, 23);
+}
+
+#[test]
+fn xnes_sphere() {
+    check("xnes", Function::Sphere, 5720.0, 25);
+}
+
+#[test]
+fn xnes_ellipsoid() {
+    check("xnes", Function::Ellipsoid, 8450.0, 25);
+}
+
+#[test]
+fn xnes_rosenbrock() {
+    check("xnes", Function::Rosenbrock, 10170.0, 25);
+}
+
+#[test]
+fn snes_sphere() {
+    check("snes", Function::Sphere, 1780.0, 25);
+}
+
+#[test]
+fn snes_ellipsoid() {
+    check("snes", Function::Ellipsoid, 2620.0, 25);
+}
+
+/// A separable method cannot follow Rosenbrock's curved valley to 1e-8.
+#[test]
+fn snes_does_not_solve_rosenbrock() {
+    let report = benchmark("snes", Function::Rosenbrock);
+    assert_eq!(report.solved, 0, "{:?}", report.runs);
+}
