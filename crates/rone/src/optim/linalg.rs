@@ -75,6 +75,66 @@ pub fn symmetric_expm(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(out)
 }
 
+/// `B·expm(S diag(m) Sᵀ)` for the `n×n` matrix `b` and the `n×k` matrix `s`, without
+/// decomposing an `n×n` matrix: with the thin QR `S = QR`, `S diag(m) Sᵀ = Q T Qᵀ` where
+/// `T = R diag(m) Rᵀ` is symmetric and at most k×k, and Q has orthonormal columns, so
+/// `expm(Q T Qᵀ) = I + Q (expm(T) − I) Qᵀ` and the product is `B + (B Q)(expm(T) − I) Qᵀ`.
+/// That is O(n²k) instead of the O(n³) of an eigendecomposition. `None` if a value is not
+/// finite.
+pub fn times_expm_low_rank(
+    b: &[f64],
+    n: usize,
+    s: &[f64],
+    k: usize,
+    m: &[f64],
+) -> Option<Vec<f64>> {
+    if !s.iter().chain(m).all(|v| v.is_finite()) {
+        return None;
+    }
+    let qr = view(s, n, k).qr();
+    let q = qr.compute_thin_Q();
+    let r = qr.thin_R();
+    let rank = r.nrows();
+    let r_scaled = faer::Mat::from_fn(rank, k, |i, j| r[(i, j)] * m[j]);
+    let mut t = vec![0.0; rank * rank];
+    multiply(
+        view_mut(&mut t, rank, rank),
+        Accum::Replace,
+        r_scaled.as_ref(),
+        r.transpose(),
+        1.0,
+    );
+    let mut e = symmetric_expm(&t, rank)?;
+    for i in 0..rank {
+        e[i * rank + i] -= 1.0;
+    }
+    let mut bq = vec![0.0; n * rank];
+    multiply(
+        view_mut(&mut bq, n, rank),
+        Accum::Replace,
+        view(b, n, n),
+        q.as_ref(),
+        1.0,
+    );
+    let mut w = vec![0.0; n * rank];
+    multiply(
+        view_mut(&mut w, n, rank),
+        Accum::Replace,
+        view(&bq, n, rank),
+        view(&e, rank, rank),
+        1.0,
+    );
+    let mut out = b.to_vec();
+    multiply(
+        view_mut(&mut out, n, n),
+        Accum::Add,
+        view(&w, n, rank),
+        q.transpose(),
+        1.0,
+    );
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,6 +153,37 @@ mod tests {
             assert!((got - want).abs() < 1e-12);
         }
         assert!(symmetric_expm(&[f64::NAN, 0.0, 0.0, 1.0], n).is_none());
+    }
+
+    #[test]
+    fn low_rank_expm_matches_the_full_one() {
+        use rand::RngExt as _;
+        let mut rng = crate::seed::stream(9, "test", 0);
+        for (n, k) in [(6, 3), (5, 5), (3, 7)] {
+            let b: Vec<f64> = (0..n * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let s: Vec<f64> = (0..n * k).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let m: Vec<f64> = (0..k).map(|_| rng.random_range(-0.5..0.5)).collect();
+            // S diag(m) Sᵀ in full, then B·expm of it.
+            let mut x = vec![0.0; n * n];
+            for j in 0..n {
+                for i in 0..n {
+                    x[j * n + i] = (0..k).map(|c| s[c * n + i] * m[c] * s[c * n + j]).sum();
+                }
+            }
+            let e = symmetric_expm(&x, n).unwrap();
+            let mut full = vec![0.0; n * n];
+            multiply(
+                view_mut(&mut full, n, n),
+                Accum::Replace,
+                view(&b, n, n),
+                view(&e, n, n),
+                1.0,
+            );
+            let low = times_expm_low_rank(&b, n, &s, k, &m).unwrap();
+            for (a, b) in full.iter().zip(&low) {
+                assert!((a - b).abs() < 1e-12, "n={n} k={k}: {a} vs {b}");
+            }
+        }
     }
 
     #[test]

@@ -16,7 +16,9 @@
 //! exactly into this module's σ line [A5.13] and an additive step on log B, with
 //! η_σ = η_B = 2η = min(1/d, 1/4); that is how it is computed here.
 
-use crate::optim::linalg::{identity, multiply, symmetric_expm, view, view_mut};
+use crate::optim::linalg::{
+    identity, multiply, symmetric_expm, times_expm_low_rank, view, view_mut,
+};
 use crate::optim::shaping::{lab_weights, nes_utilities, ranking};
 use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
@@ -155,29 +157,23 @@ impl Optimizer for Xnes {
         }
         // [A5.8] G_δ = Σ u_k s_k
         let mut g_delta = vec![0.0; d];
-        let mut weighted = self.samples.clone();
-        for (k, column) in weighted.chunks_mut(d).enumerate() {
-            for (g, s) in g_delta.iter_mut().zip(column.iter_mut()) {
-                *g += u[k] * *s;
-                *s *= u[k];
-            }
+        for (column, &u) in self.samples.chunks(d).zip(&u) {
+            g_delta
+                .iter_mut()
+                .zip(column)
+                .for_each(|(g, s)| *g += u * s);
         }
-        // [A5.9] G_M = Σ u_k (s_k s_kᵀ − I)
-        let mut g_m = vec![0.0; d * d];
-        multiply(
-            view_mut(&mut g_m, d, d),
-            Accum::Replace,
-            view(&weighted, d, lambda),
-            view(&self.samples, d, lambda).transpose(),
-            1.0,
-        );
+        // [A5.9] G_M = Σ u_k (s_k s_kᵀ − I) = S diag(u) Sᵀ − (Σu) I, and
+        // [A5.10] G_σ = tr(G_M)/d = (Σ u_k ‖s_k‖² − d Σu)/d
         let total_utility: f64 = u.iter().sum();
-        // [A5.10] G_σ = tr(G_M)/d, [A5.11] G_B = G_M − G_σ I
-        let g_sigma = (0..d).map(|i| g_m[i * d + i] - total_utility).sum::<f64>() / d as f64;
-        for i in 0..d {
-            g_m[i * d + i] -= total_utility + g_sigma;
-        }
-        let g_b = g_m;
+        let g_sigma = self
+            .samples
+            .chunks(d)
+            .zip(&u)
+            .map(|(s, u)| u * s.iter().map(|v| v * v).sum::<f64>())
+            .sum::<f64>()
+            / d as f64
+            - total_utility;
         // [A5.12] μ ← μ + η_μ σ B G_δ
         let mut step = vec![0.0; d];
         multiply(
@@ -190,26 +186,37 @@ impl Optimizer for Xnes {
         self.mean.iter_mut().zip(&step).for_each(|(m, s)| *m += s);
         // [A5.13] σ ← σ exp(η_σ/2 · G_σ)
         self.sigma *= (0.5 * self.params.eta_sigma * g_sigma).exp();
+        // [A5.11] G_B = G_M − G_σ I = S diag(u) Sᵀ − (Σu + G_σ) I
         let scale = 0.5 * self.params.eta_b;
+        let shift = total_utility + g_sigma;
         match self.params.variant {
             Variant::Textbook => {
-                // [A5.14] B ← B expm(η_B/2 · G_B). A failed expm (only possible with
-                // non-finite samples) leaves B unchanged rather than corrupting it.
-                let exponent: Vec<f64> = g_b.iter().map(|g| scale * g).collect();
-                if let Some(expm) = symmetric_expm(&exponent, d) {
-                    let mut b = vec![0.0; d * d];
-                    multiply(
-                        view_mut(&mut b, d, d),
-                        Accum::Replace,
-                        view(&self.b, d, d),
-                        view(&expm, d, d),
-                        1.0,
-                    );
-                    self.b = b;
+                // [A5.14] B ← B expm(η_B/2 · G_B) = e^{−η_B/2 (Σu + G_σ)} B expm(η_B/2 S diag(u) Sᵀ),
+                // the identity part commuting; the low-rank part costs O(d²λ), not O(d³).
+                // A failed expm (only possible with non-finite samples) leaves B as it is.
+                let m: Vec<f64> = u.iter().map(|u| scale * u).collect();
+                if let Some(b) = times_expm_low_rank(&self.b, d, &self.samples, lambda, &m) {
+                    let factor = (-scale * shift).exp();
+                    self.b = b.iter().map(|v| v * factor).collect();
                 }
             }
             Variant::Lab => {
                 // The lab's additive step on the log-covariance, then B = expm(log B).
+                let mut weighted = self.samples.clone();
+                for (column, &u) in weighted.chunks_mut(d).zip(&u) {
+                    column.iter_mut().for_each(|s| *s *= u);
+                }
+                let mut g_b = vec![0.0; d * d];
+                multiply(
+                    view_mut(&mut g_b, d, d),
+                    Accum::Replace,
+                    view(&weighted, d, lambda),
+                    view(&self.samples, d, lambda).transpose(),
+                    1.0,
+                );
+                for i in 0..d {
+                    g_b[i * d + i] -= shift;
+                }
                 self.log_b
                     .iter_mut()
                     .zip(&g_b)
