@@ -13,12 +13,18 @@ use rone::config::AlgorithmConfig;
 use rone::functions::{Benchmark, BenchmarkReport, Function};
 
 fn benchmark(algorithm: &str, function: Function) -> BenchmarkReport {
+    benchmark_with(algorithm, function, &[])
+}
+
+fn benchmark_with(algorithm: &str, function: Function, settings: &[&str]) -> BenchmarkReport {
     let x0 = if function == Function::Rosenbrock {
         0.0
     } else {
         0.5
     };
-    let algorithm = AlgorithmConfig::from_settings(algorithm, &["sigma0=0.5".into()], "test")
+    let mut settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
+    settings.push("sigma0=0.5".into());
+    let algorithm = AlgorithmConfig::from_settings(algorithm, &settings, "test")
         .unwrap()
         .resolve(10, "test")
         .unwrap();
@@ -99,4 +105,18 @@ fn snes_ellipsoid() {
 fn snes_does_not_solve_rosenbrock() {
     let report = benchmark("snes", Function::Rosenbrock);
     assert_eq!(report.solved, 0, "{:?}", report.runs);
+}
+
+/// Active CMA (negative weights for the worst half) learns the ellipsoid's scaling
+/// faster: the tutorial's reason for it. Measured: 4,040 against 5,640.
+#[test]
+fn active_cmaes_is_faster_on_the_ellipsoid() {
+    let passive = benchmark("cmaes", Function::Ellipsoid).median.unwrap();
+    let active = benchmark_with("cmaes", Function::Ellipsoid, &["active=true"]);
+    assert_eq!(active.solved, 25);
+    let active = active.median.unwrap();
+    assert!(
+        active < 0.85 * passive,
+        "active {active}, passive {passive}"
+    );
 }

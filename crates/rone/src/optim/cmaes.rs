@@ -425,6 +425,22 @@ mod tests {
     }
 
     #[test]
+    fn lab_constants_follow_the_lab_code() {
+        let n = 165;
+        let p = CmaesParams::defaults(n, Variant::Lab);
+        let w = lab_weights(19, 9);
+        let mu_eff = w.iter().sum::<f64>().powi(2) / w.iter().map(|x| x * x).sum::<f64>();
+        let dim = n as f64;
+        let c_cov = (1.0 / mu_eff) * 2.0 / (dim + 1.4).powi(2)
+            + (1.0 - 1.0 / mu_eff) * ((2.0 * mu_eff - 1.0) / ((dim + 2.0).powi(2) + 2.0 * mu_eff));
+        assert_eq!(p.c_c, 4.0 / (dim + 4.0));
+        assert!((p.c_sigma - (mu_eff + 2.0) / (dim + mu_eff + 3.0)).abs() < 1e-15);
+        assert!((p.c_1 + p.c_mu - c_cov).abs() < 1e-15);
+        assert!((p.c_1 - c_cov / mu_eff).abs() < 1e-15);
+        assert_eq!((p.eigen_interval, p.sigma0), (1, 0.5));
+    }
+
+    #[test]
     fn active_weights_sum_below_one_and_keep_the_positive_ones() {
         let n = 10;
         let mut params = CmaesParams::defaults(n, Variant::Textbook);

@@ -149,3 +149,51 @@ impl Optimizer for OpenAiEs {
         self.params.evaluate_centre.then(|| self.centre.clone())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::seed::stream;
+
+    /// One pair ε = (1, −2): the better sample θ+σε gets centred rank +½, the other −½,
+    /// so g = (½ − (−½))·ε/2 = ε/2, and Adam's bias-corrected first step moves each
+    /// coordinate by α·sign(g) (up to ε_Adam).
+    #[test]
+    fn one_pair_by_hand() {
+        let params = OpenAiEsParams {
+            samples: 1,
+            ..OpenAiEsParams::default()
+        };
+        let mut es = OpenAiEs::new(vec![0.0, 0.0], params);
+        let candidates = es.ask(&mut stream(1, "ask", 0));
+        es.noise = vec![1.0, -2.0];
+        assert_eq!(candidates.len(), 2);
+        es.tell(&[1.0, 0.0]);
+        assert!((es.centre[0] - 0.01).abs() < 1e-7, "{:?}", es.centre);
+        assert!((es.centre[1] + 0.01).abs() < 1e-7, "{:?}", es.centre);
+        assert_eq!(es.extra_candidate(), Some(es.centre.clone()));
+    }
+
+    #[test]
+    fn mirrored_pairs_and_weight_decay() {
+        let params = OpenAiEsParams {
+            samples: 3,
+            weight_decay: 0.005,
+            evaluate_centre: false,
+            ..OpenAiEsParams::default()
+        };
+        let mut es = OpenAiEs::new(vec![1.0; 4], params);
+        let c = es.ask(&mut stream(2, "ask", 0));
+        for pair in c.chunks(2) {
+            for (plus, minus) in pair[0].iter().zip(&pair[1]) {
+                assert!((plus - 1.0 + (minus - 1.0)).abs() < 1e-15);
+            }
+        }
+        assert_eq!(es.extra_candidate(), None);
+        // With every score equal but the ranks told apart by order, the decay still
+        // pulls the centre toward 0 on average: g = Σ w ε/(2·3) − 0.005·θ.
+        es.noise = vec![0.0; 12];
+        es.tell(&[0.0; 6]);
+        assert!(es.centre.iter().all(|&t| t < 1.0), "{:?}", es.centre);
+    }
+}
