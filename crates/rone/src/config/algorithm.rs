@@ -39,10 +39,11 @@ impl Default for AlgorithmConfig {
     }
 }
 
-/// xNES keys ([`XnesParams`]).
+/// xNES keys: each is the field of the same name in [`XnesParams`], where its meaning
+/// and default are given (`init_range`: see the module docs); left out, a key takes its
+/// default. The other sections follow the same rule.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct XnesConfig {
     pub variant: Option<Variant>,
     pub population: Option<i64>,
@@ -53,10 +54,9 @@ pub struct XnesConfig {
     pub init_range: Option<f64>,
 }
 
-/// sNES keys ([`SnesParams`]).
+/// sNES keys, as the fields of [`SnesParams`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct SnesConfig {
     pub variant: Option<Variant>,
     pub population: Option<i64>,
@@ -66,10 +66,9 @@ pub struct SnesConfig {
     pub init_range: Option<f64>,
 }
 
-/// CMA-ES keys ([`CmaesParams`]).
+/// CMA-ES keys, as the fields of [`CmaesParams`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct CmaesConfig {
     pub variant: Option<Variant>,
     pub population: Option<i64>,
@@ -85,10 +84,9 @@ pub struct CmaesConfig {
     pub init_range: Option<f64>,
 }
 
-/// SSS keys ([`SssParams`]).
+/// SSS keys, as the fields of [`SssParams`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct SssConfig {
     pub parents: Option<i64>,
     pub mutation_rate: Option<f64>,
@@ -99,10 +97,9 @@ pub struct SssConfig {
     pub fitness_noise: Option<f64>,
 }
 
-/// OpenAI-ES keys ([`OpenAiEsParams`]).
+/// OpenAI-ES keys, as the fields of [`OpenAiEsParams`].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-#[allow(missing_docs)]
 pub struct OpenAiEsConfig {
     pub samples: Option<i64>,
     pub noise_std: Option<f64>,
