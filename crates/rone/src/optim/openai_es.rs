@@ -9,9 +9,10 @@
 //! (D. P. Kingma, J. Ba, arXiv:1412.6980, Algorithm 1) ascending g with the
 //! bias-corrected step `α √(1−β₂ᵗ)/(1−β₁ᵗ)`.
 //!
-//! The centre θ is evaluated with the samples, on the same conditions (it is the
-//! candidate the lab post-evaluates when it beats the best sample); set
-//! `evaluate_centre = false` to save those episodes.
+//! The centre θ is evaluated with the samples, on the same conditions, and becomes the
+//! generation's best when it beats every sample (as in the lab's first toolkit); set
+//! `evaluate_centre = false` to save those episodes and post-evaluate the best sample
+//! only (as in its later evorobotpy2).
 
 use crate::optim::shaping::centred_ranks;
 use crate::optim::{Optimizer, standard_normal_matrix};
