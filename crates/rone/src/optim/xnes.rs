@@ -8,6 +8,11 @@
 //! The search distribution is N(μ, σ²BBᵀ) with det B = 1; candidates are
 //! `z_k = μ + σ B s_k`, `s_k ~ N(0, I)`.
 //!
+//! The shape update [A5.14] `B ← B expm(η_B/2 · G_B)` is computed exactly without an
+//! eigendecomposition of a d×d matrix: G_B is a multiple of I plus `S diag(u) Sᵀ`, of
+//! rank at most λ, whose exponential is taken in the span of the samples
+//! ([`times_expm_low_rank`]); a generation costs O(d²λ), not O(d³).
+//!
 //! **The lab variant** (`variant = "lab"`) is the xNES of the paper's lab code (after
 //! PyBrain): one log-covariance A, sampling `z = μ + expm(A) s`, updated additively
 //! `A ← A + η (Σ_k w_k s_k s_kᵀ − I)` with the lab's recombination weights
