@@ -6,8 +6,8 @@
 //! equation (53) are used (active CMA), otherwise only the μ positive ones. The
 //! eigendecomposition of C is lazy: it is refreshed once more than
 //! `1/(10 n (c_1 + c_μ))` generations have passed since the last one (the tutorial's
-//! advice, as its reference code purecma does it), which keeps a generation O(n²) on
-//! average.
+//! advice; Hansen's purecma and pycma wait five times longer, `eigen_interval` sets it),
+//! which keeps a generation O(n²) on average.
 //!
 //! The search distribution is N(m, σ²C) with C = B D² Bᵀ; candidates are
 //! `x_k = m + σ B (D ⊙ z_k)`, `z_k ~ N(0, I)`.
