@@ -17,6 +17,7 @@ pub mod config;
 pub mod controller;
 pub mod eval;
 pub mod functions;
+pub mod neat;
 pub mod net;
 pub mod optim;
 pub mod problems;

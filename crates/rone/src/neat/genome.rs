@@ -1,0 +1,565 @@
+//! NEAT genomes: node and connection genes, the structural mutations with innovation
+//! numbers shared within a generation, weight mutation, crossover aligned by innovation
+//! number, and the compatibility distance (Stanley & Miikkulainen 2002, sections 3.1–3.3).
+
+use crate::seed::Rng;
+use rand::RngExt as _;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// What a node is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NodeKind {
+    /// An input unit: its value is the observation.
+    Input,
+    /// The bias unit: its value is the constant `bias_input`.
+    Bias,
+    /// An output neuron.
+    Output,
+    /// A hidden neuron, added by an add-node mutation.
+    Hidden,
+}
+
+/// A node gene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NodeGene {
+    /// The node's number, shared by every genome that has the node.
+    pub id: u32,
+    /// What it is.
+    pub kind: NodeKind,
+}
+
+/// A connection gene.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConnectionGene {
+    /// The historical marking of the structural mutation that made it.
+    pub innovation: u64,
+    /// The sending node.
+    pub from: u32,
+    /// The receiving node (never an input or the bias).
+    pub to: u32,
+    /// The weight.
+    pub weight: f64,
+    /// Whether it is expressed.
+    pub enabled: bool,
+}
+
+/// A genome: nodes sorted by id, connections sorted by innovation number.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Genome {
+    /// The node genes, by id: inputs, then the bias, then outputs, then hidden nodes.
+    pub nodes: Vec<NodeGene>,
+    /// The connection genes, by innovation number.
+    pub connections: Vec<ConnectionGene>,
+}
+
+/// The innovation numbers and node ids given out so far. The structural mutations of
+/// one generation that are the same (the same new connection, the same connection
+/// split) get the same numbers; [`Innovations::next_generation`] forgets them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Innovations {
+    next_innovation: u64,
+    next_node: u32,
+    /// This generation's new connections: (from, to) → innovation.
+    connections: BTreeMap<(u32, u32), u64>,
+    /// This generation's splits: split connection's innovation → (new node, its two
+    /// connections' innovations).
+    splits: BTreeMap<u64, (u32, u64, u64)>,
+}
+
+impl Innovations {
+    /// The numbering after the initial genomes of `inputs` inputs and `outputs` outputs.
+    pub fn new(inputs: usize, outputs: usize) -> Self {
+        Innovations {
+            next_innovation: ((inputs + 1) * outputs) as u64,
+            next_node: (inputs + 1 + outputs) as u32,
+            connections: BTreeMap::new(),
+            splits: BTreeMap::new(),
+        }
+    }
+
+    /// Starts a new generation: structural mutations are numbered afresh from here on.
+    pub fn next_generation(&mut self) {
+        self.connections.clear();
+        self.splits.clear();
+    }
+
+    fn connection(&mut self, from: u32, to: u32) -> u64 {
+        let next = &mut self.next_innovation;
+        *self.connections.entry((from, to)).or_insert_with(|| {
+            *next += 1;
+            *next - 1
+        })
+    }
+
+    fn split(&mut self, innovation: u64) -> (u32, u64, u64) {
+        if let Some(&split) = self.splits.get(&innovation) {
+            return split;
+        }
+        let split = (
+            self.next_node,
+            self.next_innovation,
+            self.next_innovation + 1,
+        );
+        self.next_node += 1;
+        self.next_innovation += 2;
+        self.splits.insert(innovation, split);
+        split
+    }
+}
+
+/// The settings the genome operations read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GenomeParams {
+    /// Weights are initialised in and kept to ±this (8, the paper).
+    pub weight_range: f64,
+    /// Per weight, the probability of a uniform perturbation rather than a new value (0.9).
+    pub perturb_probability: f64,
+    /// The perturbation's half-width (2.5, as in the NEAT reference code).
+    pub perturbation: f64,
+    /// Whether add-connection may make recurrent connections (true: the non-Markovian
+    /// double pole needs them).
+    pub recurrent: bool,
+}
+
+impl Genome {
+    /// A genome with every input and the bias connected to every output, weights uniform
+    /// in ±`weight_range`. Node ids: inputs 0…I−1, the bias I, outputs I+1…I+O; the
+    /// connection from sender s (inputs then bias) to output k has innovation s·O + k.
+    pub fn initial(inputs: usize, outputs: usize, params: &GenomeParams, rng: &mut Rng) -> Self {
+        let kinds = (0..inputs)
+            .map(|_| NodeKind::Input)
+            .chain([NodeKind::Bias])
+            .chain((0..outputs).map(|_| NodeKind::Output));
+        let nodes = kinds
+            .enumerate()
+            .map(|(id, kind)| NodeGene {
+                id: id as u32,
+                kind,
+            })
+            .collect();
+        let range = params.weight_range;
+        let connections = (0..=inputs)
+            .flat_map(|s| (0..outputs).map(move |k| (s, k)))
+            .map(|(s, k)| ConnectionGene {
+                innovation: (s * outputs + k) as u64,
+                from: s as u32,
+                to: (inputs + 1 + k) as u32,
+                weight: rng.random_range(-range..=range),
+                enabled: true,
+            })
+            .collect();
+        Genome { nodes, connections }
+    }
+
+    /// The kind of node `id`, if the genome has it.
+    pub fn kind(&self, id: u32) -> Option<NodeKind> {
+        self.nodes
+            .binary_search_by_key(&id, |n| n.id)
+            .ok()
+            .map(|i| self.nodes[i].kind)
+    }
+
+    /// Perturbs every weight (probability `perturb_probability`) or gives it a new value.
+    pub fn mutate_weights(&mut self, params: &GenomeParams, rng: &mut Rng) {
+        let range = params.weight_range;
+        for c in &mut self.connections {
+            c.weight = if rng.random::<f64>() < params.perturb_probability {
+                let step = rng.random_range(-params.perturbation..=params.perturbation);
+                (c.weight + step).clamp(-range, range)
+            } else {
+                rng.random_range(-range..=range)
+            };
+        }
+    }
+
+    /// Splits a random enabled connection a→b: it is disabled, and a new node n gets
+    /// a→n with weight 1 and n→b with the old weight. Returns false if no connection is
+    /// enabled.
+    pub fn add_node(&mut self, innovations: &mut Innovations, rng: &mut Rng) -> bool {
+        let enabled: Vec<usize> = (0..self.connections.len())
+            .filter(|&i| self.connections[i].enabled)
+            .collect();
+        if enabled.is_empty() {
+            return false;
+        }
+        let index = enabled[rng.random_range(0..enabled.len())];
+        let old = self.connections[index];
+        let (node, into, out_of) = innovations.split(old.innovation);
+        if self.kind(node).is_some() {
+            // This genome already split this connection in this generation.
+            return false;
+        }
+        self.connections[index].enabled = false;
+        self.insert_node(NodeGene {
+            id: node,
+            kind: NodeKind::Hidden,
+        });
+        self.insert_connection(ConnectionGene {
+            innovation: into,
+            from: old.from,
+            to: node,
+            weight: 1.0,
+            enabled: true,
+        });
+        self.insert_connection(ConnectionGene {
+            innovation: out_of,
+            from: node,
+            to: old.to,
+            weight: old.weight,
+            enabled: true,
+        });
+        true
+    }
+
+    /// Adds a connection between two unconnected nodes, chosen uniformly among the
+    /// possible ones (to an output or hidden node; back and self connections only if
+    /// `recurrent`), its weight uniform in ±`weight_range`. Returns false if there is none.
+    pub fn add_connection(
+        &mut self,
+        innovations: &mut Innovations,
+        params: &GenomeParams,
+        rng: &mut Rng,
+    ) -> bool {
+        let present: BTreeSet<(u32, u32)> =
+            self.connections.iter().map(|c| (c.from, c.to)).collect();
+        let graph = self.graph();
+        let candidates: Vec<(u32, u32)> = self
+            .nodes
+            .iter()
+            .flat_map(|a| self.nodes.iter().map(move |b| (a, b)))
+            .filter(|(_, b)| matches!(b.kind, NodeKind::Output | NodeKind::Hidden))
+            .map(|(a, b)| (a.id, b.id))
+            .filter(|pair| !present.contains(pair))
+            .filter(|&(a, b)| params.recurrent || (a != b && !graph.reaches(b, a)))
+            .collect();
+        if candidates.is_empty() {
+            return false;
+        }
+        let (from, to) = candidates[rng.random_range(0..candidates.len())];
+        let range = params.weight_range;
+        self.insert_connection(ConnectionGene {
+            innovation: innovations.connection(from, to),
+            from,
+            to,
+            weight: rng.random_range(-range..=range),
+            enabled: true,
+        });
+        true
+    }
+
+    fn insert_node(&mut self, node: NodeGene) {
+        let at = self.nodes.partition_point(|n| n.id < node.id);
+        self.nodes.insert(at, node);
+    }
+
+    fn insert_connection(&mut self, c: ConnectionGene) {
+        let at = self
+            .connections
+            .partition_point(|g| g.innovation < c.innovation);
+        self.connections.insert(at, c);
+    }
+
+    /// The graph of every connection gene (enabled or not), for reachability.
+    fn graph(&self) -> Reach {
+        let mut edges: BTreeMap<u32, Vec<u32>> = BTreeMap::new();
+        for c in &self.connections {
+            edges.entry(c.from).or_default().push(c.to);
+        }
+        Reach { edges }
+    }
+}
+
+/// Which nodes a node's connections reach.
+struct Reach {
+    edges: BTreeMap<u32, Vec<u32>>,
+}
+
+impl Reach {
+    /// Whether a path leads from `from` to `to`.
+    fn reaches(&self, from: u32, to: u32) -> bool {
+        let mut seen = BTreeSet::new();
+        let mut stack = vec![from];
+        while let Some(n) = stack.pop() {
+            if n == to {
+                return true;
+            }
+            if seen.insert(n) {
+                stack.extend(self.edges.get(&n).into_iter().flatten());
+            }
+        }
+        false
+    }
+}
+
+/// Crossover (section 3.2): genes are aligned by innovation number; a matching gene
+/// comes from either parent at random, and is disabled with probability 0.75 if it is
+/// disabled in either parent (else enabled); disjoint and excess genes come from the
+/// fitter parent `fitter`, or, when `equal` fitness, from either parent with
+/// probability ½ each.
+pub fn crossover(fitter: &Genome, other: &Genome, equal: bool, rng: &mut Rng) -> Genome {
+    let mut connections = Vec::new();
+    let (mut i, mut j) = (0, 0);
+    let (a, b) = (&fitter.connections, &other.connections);
+    while i < a.len() || j < b.len() {
+        let order = match (a.get(i), b.get(j)) {
+            (Some(x), Some(y)) => x.innovation.cmp(&y.innovation),
+            (Some(_), None) => std::cmp::Ordering::Less,
+            _ => std::cmp::Ordering::Greater,
+        };
+        match order {
+            std::cmp::Ordering::Equal => {
+                let (x, y) = (a[i], b[j]);
+                let mut gene = if rng.random::<bool>() { x } else { y };
+                if !x.enabled || !y.enabled {
+                    gene.enabled = rng.random::<f64>() >= 0.75;
+                }
+                connections.push(gene);
+                i += 1;
+                j += 1;
+            }
+            std::cmp::Ordering::Less => {
+                if !equal || rng.random::<bool>() {
+                    connections.push(a[i]);
+                }
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                if equal && rng.random::<bool>() {
+                    connections.push(b[j]);
+                }
+                j += 1;
+            }
+        }
+    }
+    let used: BTreeSet<u32> = connections.iter().flat_map(|c| [c.from, c.to]).collect();
+    let mut nodes: BTreeMap<u32, NodeGene> = BTreeMap::new();
+    for n in fitter.nodes.iter().chain(&other.nodes) {
+        if n.kind != NodeKind::Hidden || used.contains(&n.id) {
+            nodes.entry(n.id).or_insert(*n);
+        }
+    }
+    Genome {
+        nodes: nodes.into_values().collect(),
+        connections,
+    }
+}
+
+/// The compatibility distance (section 3.3) `δ = c1·E/N + c2·D/N + c3·W̄`: E excess and
+/// D disjoint genes, W̄ the mean weight difference of matching genes, N the larger
+/// genome's number of genes, or 1 when both have fewer than 20 (as the paper allows).
+pub fn distance(a: &Genome, b: &Genome, c1: f64, c2: f64, c3: f64) -> f64 {
+    let (x, y) = (&a.connections, &b.connections);
+    let (mut i, mut j) = (0, 0);
+    let (mut disjoint, mut matching, mut weight_difference) = (0usize, 0usize, 0.0);
+    while i < x.len() && j < y.len() {
+        match x[i].innovation.cmp(&y[j].innovation) {
+            std::cmp::Ordering::Equal => {
+                matching += 1;
+                weight_difference += (x[i].weight - y[j].weight).abs();
+                i += 1;
+                j += 1;
+            }
+            std::cmp::Ordering::Less => {
+                disjoint += 1;
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                disjoint += 1;
+                j += 1;
+            }
+        }
+    }
+    let excess = (x.len() - i) + (y.len() - j);
+    let longest = x.len().max(y.len());
+    let n = if longest < 20 { 1.0 } else { longest as f64 };
+    let mean_difference = if matching > 0 {
+        weight_difference / matching as f64
+    } else {
+        0.0
+    };
+    c1 * excess as f64 / n + c2 * disjoint as f64 / n + c3 * mean_difference
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::seed::stream;
+
+    pub(crate) fn params() -> GenomeParams {
+        GenomeParams {
+            weight_range: 8.0,
+            perturb_probability: 0.9,
+            perturbation: 2.5,
+            recurrent: true,
+        }
+    }
+
+    /// A genome grown from the initial one by `steps` random structural mutations.
+    pub(crate) fn grown(seed: u64, steps: usize, innovations: &mut Innovations) -> Genome {
+        let mut rng = stream(seed, "grow", 0);
+        let mut g = Genome::initial(3, 2, &params(), &mut rng);
+        for _ in 0..steps {
+            if rng.random::<bool>() {
+                g.add_node(innovations, &mut rng);
+            } else {
+                g.add_connection(innovations, &params(), &mut rng);
+            }
+            g.mutate_weights(&params(), &mut rng);
+        }
+        g
+    }
+
+    fn is_well_formed(g: &Genome) {
+        assert!(
+            g.nodes.windows(2).all(|w| w[0].id < w[1].id),
+            "nodes sorted"
+        );
+        assert!(
+            g.connections
+                .windows(2)
+                .all(|w| w[0].innovation < w[1].innovation),
+            "connections sorted, innovations unique"
+        );
+        for c in &g.connections {
+            assert!(
+                g.kind(c.from).is_some() && g.kind(c.to).is_some(),
+                "dangling {c:?}"
+            );
+            assert!(matches!(
+                g.kind(c.to),
+                Some(NodeKind::Output | NodeKind::Hidden)
+            ));
+            assert!(c.weight.abs() <= 8.0);
+        }
+    }
+
+    #[test]
+    fn the_initial_genome_wires_inputs_and_bias_to_outputs() {
+        let g = Genome::initial(3, 2, &params(), &mut stream(1, "init", 0));
+        assert_eq!(g.nodes.len(), 6);
+        assert_eq!(g.connections.len(), 8);
+        assert_eq!(g.connections[5].from, 2);
+        assert_eq!(g.connections[5].to, 5);
+        assert_eq!(g.kind(3), Some(NodeKind::Bias));
+        is_well_formed(&g);
+    }
+
+    #[test]
+    fn the_same_structural_mutation_gets_the_same_numbers_within_a_generation() {
+        let mut innovations = Innovations::new(3, 2);
+        let base = Genome::initial(3, 2, &params(), &mut stream(1, "init", 0));
+        let (mut a, mut b) = (base.clone(), base.clone());
+        // The same rng: both split the same connection, then add the same link.
+        assert!(a.add_node(&mut innovations, &mut stream(2, "m", 0)));
+        assert!(b.add_node(&mut innovations, &mut stream(2, "m", 0)));
+        assert_eq!(a, b);
+        let new_node = a.nodes.last().unwrap().id;
+        assert_eq!(new_node, 6);
+        assert!(a.add_connection(&mut innovations, &params(), &mut stream(3, "m", 0)));
+        assert!(b.add_connection(&mut innovations, &params(), &mut stream(3, "m", 0)));
+        assert_eq!(a.connections, b.connections);
+        // In the next generation the same split is a new innovation.
+        innovations.next_generation();
+        let mut c = base.clone();
+        c.add_node(&mut innovations, &mut stream(2, "m", 0));
+        assert_ne!(c.nodes.last().unwrap().id, new_node);
+        assert!(
+            c.connections.last().unwrap().innovation > a.connections.last().unwrap().innovation
+        );
+    }
+
+    #[test]
+    fn grown_genomes_stay_well_formed() {
+        let mut innovations = Innovations::new(3, 2);
+        for seed in 0..20 {
+            is_well_formed(&grown(seed, 40, &mut innovations));
+        }
+    }
+
+    #[test]
+    fn without_recurrence_no_cycle_is_added() {
+        let mut p = params();
+        p.recurrent = false;
+        let mut innovations = Innovations::new(3, 2);
+        let mut rng = stream(4, "grow", 0);
+        let mut g = Genome::initial(3, 2, &p, &mut rng);
+        for _ in 0..60 {
+            g.add_node(&mut innovations, &mut rng);
+            g.add_connection(&mut innovations, &p, &mut rng);
+        }
+        let graph = g.graph();
+        for c in &g.connections {
+            assert!(
+                c.from != c.to && !graph.reaches(c.to, c.from),
+                "cycle through {c:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn distance_is_symmetric_and_zero_to_itself() {
+        let mut innovations = Innovations::new(3, 2);
+        let genomes: Vec<Genome> = (0..8).map(|s| grown(s, 25, &mut innovations)).collect();
+        for a in &genomes {
+            assert_eq!(distance(a, a, 1.0, 1.0, 0.4), 0.0);
+            for b in &genomes {
+                assert_eq!(distance(a, b, 1.0, 1.0, 0.4), distance(b, a, 1.0, 1.0, 0.4));
+            }
+        }
+        // E and D by hand: a has innovations 0..8, b the same plus two more.
+        let a = Genome::initial(3, 2, &params(), &mut stream(1, "init", 0));
+        let mut b = a.clone();
+        b.add_node(&mut Innovations::new(3, 2), &mut stream(5, "m", 0));
+        // one gene disabled (weight unchanged): matching 8, excess 2, W̄ = 0
+        assert_eq!(distance(&a, &b, 1.0, 1.0, 0.4), 2.0);
+    }
+
+    #[test]
+    fn crossover_keeps_matching_genes_aligned() {
+        let mut innovations = Innovations::new(3, 2);
+        for seed in 0..20 {
+            let a = grown(seed, 30, &mut innovations);
+            let b = grown(seed + 100, 30, &mut innovations);
+            for equal in [false, true] {
+                let child = crossover(&a, &b, equal, &mut stream(seed, "x", 0));
+                is_well_formed(&child);
+                for c in &child.connections {
+                    let from_a = a.connections.iter().find(|g| g.innovation == c.innovation);
+                    let from_b = b.connections.iter().find(|g| g.innovation == c.innovation);
+                    let parent = from_a.or(from_b).expect("every gene comes from a parent");
+                    assert_eq!((c.from, c.to), (parent.from, parent.to));
+                    assert!(
+                        from_a.is_some_and(|g| g.weight == c.weight)
+                            || from_b.is_some_and(|g| g.weight == c.weight)
+                    );
+                    if !equal {
+                        assert!(from_a.is_some(), "a gene only the less fit parent has");
+                    }
+                }
+                if !equal {
+                    // Every gene of the fitter parent is inherited.
+                    assert_eq!(child.connections.len(), a.connections.len());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn disabled_genes_stay_disabled_three_times_in_four() {
+        let a = Genome::initial(3, 2, &params(), &mut stream(1, "init", 0));
+        let mut b = a.clone();
+        b.connections[0].enabled = false;
+        let trials = 4000;
+        let disabled = (0..trials)
+            .filter(|&t| !crossover(&a, &b, false, &mut stream(t, "x", 0)).connections[0].enabled)
+            .count() as f64;
+        let p = 0.75;
+        let se = (p * (1.0 - p) / trials as f64).sqrt();
+        assert!(
+            (disabled / trials as f64 - p).abs() < 4.0 * se,
+            "{disabled}"
+        );
+    }
+}

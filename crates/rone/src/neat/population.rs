@@ -1,0 +1,299 @@
+//! The NEAT population: speciation by compatibility distance, explicit fitness sharing,
+//! offspring allotted to species in proportion to their summed adjusted fitness (the
+//! population size held exactly), stagnation, species elitism, crossover with
+//! interspecies mating, and mutation (Stanley & Miikkulainen 2002, sections 3.3 and 4.1).
+//!
+//! One generation: [`Neat::population`] is evaluated by the caller (every genome, elites
+//! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
+//! fitness and breeds the next population.
+
+use super::genome::{Genome, GenomeParams, Innovations, crossover, distance};
+use crate::optim::shaping::ranking;
+use crate::seed::Rng;
+use rand::RngExt as _;
+use serde::{Deserialize, Serialize};
+
+/// NEAT's parameters; the defaults are the paper's section 4.1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NeatParams {
+    /// Genomes per generation (150).
+    pub population: usize,
+    /// Compatibility coefficient of excess genes c1 (1.0).
+    pub c1: f64,
+    /// Compatibility coefficient of disjoint genes c2 (1.0).
+    pub c2: f64,
+    /// Compatibility coefficient of the mean weight difference c3 (0.4).
+    pub c3: f64,
+    /// Compatibility threshold δt (3.0).
+    pub threshold: f64,
+    /// A species whose best fitness has not improved for this many generations has no
+    /// offspring, unless it holds the population's best genome (15).
+    pub stagnation: u64,
+    /// The champion of a species with more than this many members is copied unchanged (5).
+    pub elitism_size: usize,
+    /// Parents are drawn from this best fraction of each species (0.2).
+    pub survival: f64,
+    /// Probability that an offspring's weights are mutated (0.8).
+    pub weight_mutation: f64,
+    /// Fraction of offspring made by mutation without crossover (0.25).
+    pub mutation_only: f64,
+    /// Probability that a crossover takes its second parent from another species (0.001).
+    pub interspecies: f64,
+    /// Probability of an add-node mutation (0.03).
+    pub add_node: f64,
+    /// Probability of an add-connection mutation (0.05).
+    pub add_connection: f64,
+    /// The genome operations' settings.
+    #[serde(flatten)]
+    pub genome: GenomeParams,
+    /// The bias unit's constant value (1.0).
+    pub bias_input: f64,
+}
+
+impl Default for NeatParams {
+    fn default() -> Self {
+        NeatParams {
+            population: 150,
+            c1: 1.0,
+            c2: 1.0,
+            c3: 0.4,
+            threshold: 3.0,
+            stagnation: 15,
+            elitism_size: 5,
+            survival: 0.2,
+            weight_mutation: 0.8,
+            mutation_only: 0.25,
+            interspecies: 0.001,
+            add_node: 0.03,
+            add_connection: 0.05,
+            genome: GenomeParams {
+                weight_range: 8.0,
+                perturb_probability: 0.9,
+                perturbation: 2.5,
+                recurrent: true,
+            },
+            bias_input: 1.0,
+        }
+    }
+}
+
+/// A species.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Species {
+    /// Its number, in order of appearance.
+    pub id: u64,
+    /// The genome new genomes are compared with: a member of the last generation.
+    pub representative: Genome,
+    /// Indices of its members in the population being told.
+    pub members: Vec<usize>,
+    /// The best fitness any member has had.
+    pub best_fitness: f64,
+    /// The generation of that best fitness.
+    pub improved: u64,
+}
+
+/// A NEAT search; it serialises, so a checkpoint is this struct.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Neat {
+    /// The parameters.
+    pub params: NeatParams,
+    /// The genomes to evaluate.
+    pub population: Vec<Genome>,
+    /// The species of the last generation told.
+    pub species: Vec<Species>,
+    innovations: Innovations,
+    generation: u64,
+    next_species: u64,
+}
+
+impl Neat {
+    /// A population of initial genomes (inputs and bias wired to the outputs, weights
+    /// uniform in ±`weight_range`).
+    pub fn new(inputs: usize, outputs: usize, params: NeatParams, rng: &mut Rng) -> Self {
+        let population = (0..params.population)
+            .map(|_| Genome::initial(inputs, outputs, &params.genome, rng))
+            .collect();
+        Neat {
+            params,
+            population,
+            species: Vec::new(),
+            innovations: Innovations::new(inputs, outputs),
+            generation: 0,
+            next_species: 0,
+        }
+    }
+
+    /// Puts every genome in the first species whose representative is within δt, or in a
+    /// new species of its own.
+    fn speciate(&mut self) {
+        let p = &self.params;
+        for s in &mut self.species {
+            s.members.clear();
+        }
+        for (i, genome) in self.population.iter().enumerate() {
+            let found = self
+                .species
+                .iter_mut()
+                .find(|s| distance(genome, &s.representative, p.c1, p.c2, p.c3) < p.threshold);
+            match found {
+                Some(s) => s.members.push(i),
+                None => {
+                    self.species.push(Species {
+                        id: self.next_species,
+                        representative: genome.clone(),
+                        members: vec![i],
+                        best_fitness: f64::NEG_INFINITY,
+                        improved: self.generation,
+                    });
+                    self.next_species += 1;
+                }
+            }
+        }
+        self.species.retain(|s| !s.members.is_empty());
+    }
+
+    /// Breeds the next population from the fitness (maximised; NaN the worst) of every
+    /// genome of [`Neat::population`], in order.
+    pub fn tell(&mut self, fitness: &[f64], rng: &mut Rng) {
+        assert_eq!(
+            fitness.len(),
+            self.population.len(),
+            "one fitness per genome"
+        );
+        let p = self.params.clone();
+        let score: Vec<f64> = fitness
+            .iter()
+            .map(|&f| if f.is_finite() { f } else { f64::NEG_INFINITY })
+            .collect();
+        self.speciate();
+        let champion = ranking(fitness)[0];
+        // Shared fitness needs non-negative values: shift so the worst finite one is 0.
+        let floor = score
+            .iter()
+            .copied()
+            .filter(|f| f.is_finite())
+            .fold(f64::INFINITY, f64::min);
+        let shifted = |i: usize| {
+            if score[i].is_finite() {
+                score[i] - floor
+            } else {
+                0.0
+            }
+        };
+        // Each species' members by fitness, best first; stagnation.
+        let generation = self.generation;
+        let mut shares = Vec::new();
+        for s in &mut self.species {
+            s.members
+                .sort_by(|&a, &b| score[b].total_cmp(&score[a]).then(a.cmp(&b)));
+            let best = score[s.members[0]];
+            if best > s.best_fitness {
+                s.best_fitness = best;
+                s.improved = generation;
+            }
+            let stagnant =
+                generation - s.improved >= p.stagnation && !s.members.contains(&champion);
+            // Explicit fitness sharing: adjusted fitness = fitness / species size.
+            let adjusted: f64 =
+                s.members.iter().map(|&i| shifted(i)).sum::<f64>() / s.members.len() as f64;
+            shares.push(if stagnant { None } else { Some(adjusted) });
+        }
+        let offspring = allot(&shares, p.population);
+        // The next population.
+        self.innovations.next_generation();
+        let mut next = Vec::with_capacity(p.population);
+        for (s, &count) in self.species.iter().zip(&offspring) {
+            if count == 0 {
+                continue;
+            }
+            let mut made = 0;
+            if s.members.len() > p.elitism_size {
+                next.push(self.population[s.members[0]].clone());
+                made += 1;
+            }
+            let parents =
+                &s.members[..((s.members.len() as f64 * p.survival).ceil() as usize).max(1)];
+            while made < count {
+                let mother = parents[rng.random_range(0..parents.len())];
+                let mut child = if rng.random::<f64>() < p.mutation_only {
+                    self.population[mother].clone()
+                } else {
+                    let father = if rng.random::<f64>() < p.interspecies && self.species.len() > 1 {
+                        let other = &self.species[rng.random_range(0..self.species.len())];
+                        other.members[0]
+                    } else {
+                        parents[rng.random_range(0..parents.len())]
+                    };
+                    let (fitter, other) = if score[father] > score[mother] {
+                        (father, mother)
+                    } else {
+                        (mother, father)
+                    };
+                    crossover(
+                        &self.population[fitter],
+                        &self.population[other],
+                        score[father] == score[mother],
+                        rng,
+                    )
+                };
+                if rng.random::<f64>() < p.add_node {
+                    child.add_node(&mut self.innovations, rng);
+                }
+                if rng.random::<f64>() < p.add_connection {
+                    child.add_connection(&mut self.innovations, &p.genome, rng);
+                }
+                if rng.random::<f64>() < p.weight_mutation {
+                    child.mutate_weights(&p.genome, rng);
+                }
+                next.push(child);
+                made += 1;
+            }
+        }
+        // Representatives for the next generation: a random member of this one.
+        for s in &mut self.species {
+            let member = s.members[rng.random_range(0..s.members.len())];
+            s.representative = self.population[member].clone();
+        }
+        // A species without offspring dies out.
+        let mut counts = offspring.iter();
+        self.species
+            .retain(|_| counts.next().is_some_and(|&c| c > 0));
+        debug_assert_eq!(next.len(), p.population);
+        self.population = next;
+        self.generation += 1;
+    }
+}
+
+/// Offspring per species in proportion to `shares` (None: no offspring), summing to
+/// exactly `total` by largest remainders (ties to the earlier species). With all shares
+/// 0, the reproducing species share equally.
+fn allot(shares: &[Option<f64>], total: usize) -> Vec<usize> {
+    let weights: Vec<f64> = if shares.iter().flatten().any(|&s| s > 0.0) {
+        shares.iter().map(|s| s.unwrap_or(0.0)).collect()
+    } else {
+        shares
+            .iter()
+            .map(|s| if s.is_some() { 1.0 } else { 0.0 })
+            .collect()
+    };
+    let sum: f64 = weights.iter().sum();
+    let exact: Vec<f64> = weights.iter().map(|w| w / sum * total as f64).collect();
+    let mut counts: Vec<usize> = exact.iter().map(|e| e.floor() as usize).collect();
+    let mut left = total - counts.iter().sum::<usize>();
+    let mut order: Vec<usize> = (0..exact.len()).collect();
+    order.sort_by(|&a, &b| {
+        (exact[b] - exact[b].floor())
+            .total_cmp(&(exact[a] - exact[a].floor()))
+            .then(a.cmp(&b))
+    });
+    for &i in order.iter().cycle() {
+        if left == 0 {
+            break;
+        }
+        if weights[i] > 0.0 {
+            counts[i] += 1;
+            left -= 1;
+        }
+    }
+    counts
+}
