@@ -9,10 +9,10 @@
 //!
 //! The parts: [`seed`] (named random streams), [`variation`] (condition spaces and
 //! matrices), [`schedule`] (which conditions each generation uses, the budget), [`net`]
-//! (controllers), [`problems`], [`optim`] (ask/tell optimizers), [`neat`] (NEAT's genomes,
-//! networks and population), [`functions`] (test functions and their benchmark), [`eval`] (serial and
-//! threaded evaluation), [`config`] (the experiment file), [`controller`] (the saved
-//! controller format) and [`run`] (the run loop).
+//! (controllers), [`problems`], [`optim`] (ask/tell optimizers), [`neat`] (NEAT's
+//! genomes, networks and population), [`functions`] (test functions and their
+//! benchmark), [`eval`] (serial and threaded evaluation), [`config`] (the experiment
+//! file), [`controller`] (the saved controller format) and [`run`] (the run loop).
 
 pub mod config;
 pub mod controller;
