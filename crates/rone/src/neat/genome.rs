@@ -54,6 +54,51 @@ pub struct Genome {
     pub connections: Vec<ConnectionGene>,
 }
 
+/// Why a genome (read from a file) is not a valid one.
+#[derive(Debug, PartialEq, thiserror::Error)]
+pub enum GenomeError {
+    /// Two nodes share an id, or the nodes are not in id order.
+    #[error("node {0} appears twice or out of order (nodes must be listed by increasing id)")]
+    NodeOrder(u32),
+    /// The inputs, bias and outputs are not the expected ones.
+    #[error(
+        "expected nodes 0…{last_input} to be inputs, {bias} the bias and {first_output}…{last_output} outputs, as the problem has {inputs} inputs and {outputs} outputs"
+    )]
+    Layout {
+        /// The problem's inputs.
+        inputs: usize,
+        /// The problem's outputs.
+        outputs: usize,
+        /// The id of the last input.
+        last_input: i64,
+        /// The id of the bias.
+        bias: usize,
+        /// The id of the first output.
+        first_output: usize,
+        /// The id of the last output.
+        last_output: usize,
+    },
+    /// Two connections share an innovation number, or they are not in its order.
+    #[error(
+        "innovation number {0} appears twice or out of order (connections must be listed by increasing innovation number)"
+    )]
+    InnovationOrder(u64),
+    /// A connection names a node the genome does not have.
+    #[error("connection {innovation} refers to node {node}, which the genome does not have")]
+    Dangling {
+        /// The connection's innovation number.
+        innovation: u64,
+        /// The missing node.
+        node: u32,
+    },
+    /// A connection leads into an input or the bias.
+    #[error("connection {0} leads into an input or the bias")]
+    IntoSource(u64),
+    /// A weight is NaN or infinite.
+    #[error("connection {0} has a weight that is not a finite number")]
+    Weight(u64),
+}
+
 /// The innovation numbers and node ids given out so far. The structural mutations of
 /// one generation that are the same (the same new connection, the same connection
 /// split) get the same numbers; [`Innovations::next_generation`] forgets them.
@@ -151,6 +196,62 @@ impl Genome {
             })
             .collect();
         Genome { nodes, connections }
+    }
+
+    /// Checks that the genome is well formed for a problem of `inputs` inputs and
+    /// `outputs` outputs: nodes by increasing id, laid out as [`Genome::initial`] lays
+    /// them out; connections by increasing innovation number, between nodes it has, never
+    /// into an input or the bias, with finite weights.
+    pub fn check(&self, inputs: usize, outputs: usize) -> Result<(), GenomeError> {
+        for pair in self.nodes.windows(2) {
+            if pair[0].id >= pair[1].id {
+                return Err(GenomeError::NodeOrder(pair[1].id));
+            }
+        }
+        let expected = (0..inputs)
+            .map(|_| NodeKind::Input)
+            .chain([NodeKind::Bias])
+            .chain((0..outputs).map(|_| NodeKind::Output));
+        let layout_ok = self.nodes.len() > inputs + outputs
+            && expected
+                .zip(&self.nodes)
+                .enumerate()
+                .all(|(i, (kind, node))| node.id == i as u32 && node.kind == kind)
+            && self.nodes[inputs + 1 + outputs..]
+                .iter()
+                .all(|n| n.kind == NodeKind::Hidden);
+        if !layout_ok {
+            return Err(GenomeError::Layout {
+                inputs,
+                outputs,
+                last_input: inputs as i64 - 1,
+                bias: inputs,
+                first_output: inputs + 1,
+                last_output: inputs + outputs,
+            });
+        }
+        for pair in self.connections.windows(2) {
+            if pair[0].innovation >= pair[1].innovation {
+                return Err(GenomeError::InnovationOrder(pair[1].innovation));
+            }
+        }
+        for c in &self.connections {
+            for node in [c.from, c.to] {
+                if self.kind(node).is_none() {
+                    return Err(GenomeError::Dangling {
+                        innovation: c.innovation,
+                        node,
+                    });
+                }
+            }
+            if matches!(self.kind(c.to), Some(NodeKind::Input | NodeKind::Bias)) {
+                return Err(GenomeError::IntoSource(c.innovation));
+            }
+            if !c.weight.is_finite() {
+                return Err(GenomeError::Weight(c.innovation));
+            }
+        }
+        Ok(())
     }
 
     /// The kind of node `id`, if the genome has it.
@@ -411,7 +512,49 @@ pub(crate) mod tests {
         g
     }
 
+    #[test]
+    fn malformed_genomes_are_refused_with_the_reason() {
+        let good = Genome::initial(3, 2, &params(), &mut stream(1, "init", 0));
+        assert_eq!(good.check(3, 2), Ok(()));
+        let broken = |f: &dyn Fn(&mut Genome)| {
+            let mut g = good.clone();
+            f(&mut g);
+            g.check(3, 2).unwrap_err()
+        };
+        assert_eq!(
+            broken(&|g| g.connections[2].to = 42),
+            GenomeError::Dangling {
+                innovation: 2,
+                node: 42
+            }
+        );
+        assert_eq!(
+            broken(&|g| g.connections[3].innovation = 2),
+            GenomeError::InnovationOrder(2)
+        );
+        assert_eq!(broken(&|g| g.nodes[4].id = 3), GenomeError::NodeOrder(3));
+        assert_eq!(
+            broken(&|g| g.connections[0].to = 1),
+            GenomeError::IntoSource(0)
+        );
+        assert_eq!(
+            broken(&|g| g.connections[1].weight = f64::NAN),
+            GenomeError::Weight(1)
+        );
+        assert!(matches!(
+            broken(&|g| g.nodes[3].kind = NodeKind::Input),
+            GenomeError::Layout { .. }
+        ));
+        assert!(matches!(good.check(2, 2), Err(GenomeError::Layout { .. })));
+        let message = broken(&|g| g.connections[2].to = 42).to_string();
+        assert!(
+            message.contains("node 42") && message.contains("connection 2"),
+            "{message}"
+        );
+    }
+
     fn is_well_formed(g: &Genome) {
+        assert_eq!(g.check(3, 2), Ok(()));
         assert!(
             g.nodes.windows(2).all(|w| w[0].id < w[1].id),
             "nodes sorted"
