@@ -114,6 +114,27 @@ impl NetworkSpec {
     }
 }
 
+/// Anything that maps observations to actions step by step, with state that starts
+/// afresh in each episode: the fixed-topology [`Network`] and NEAT's
+/// [`NeatNetwork`](crate::neat::network::NeatNetwork).
+pub trait Controller {
+    /// Sets the state to its start, as at the beginning of an episode.
+    fn reset(&mut self);
+
+    /// One step: reads the observation and returns the actions.
+    fn step(&mut self, inputs: &[f64]) -> &[f64];
+}
+
+impl Controller for Network<'_> {
+    fn reset(&mut self) {
+        Network::reset(self);
+    }
+
+    fn step(&mut self, inputs: &[f64]) -> &[f64] {
+        Network::step(self, inputs)
+    }
+}
+
 /// A network with its parameters and activation state, ready to step.
 #[derive(Clone, Debug)]
 pub struct Network<'p> {

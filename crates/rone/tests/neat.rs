@@ -4,6 +4,7 @@
 
 use rone::neat::network::NeatNetwork;
 use rone::neat::population::{Neat, NeatParams};
+use rone::net::Controller;
 use rone::seed::stream;
 
 const XOR: [([f64; 2], f64); 4] = [

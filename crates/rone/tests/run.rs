@@ -2,7 +2,7 @@
 //! budget, and determinism across thread counts.
 
 use rone::config::Experiment;
-use rone::net::{Network, NetworkSpec};
+use rone::net::{Controller, NetworkSpec};
 use rone::problems::Problem;
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
 use rone::run::{run, run_on};
@@ -25,8 +25,8 @@ impl Problem for Recorder {
     fn action_size(&self) -> usize {
         self.inner.action_size()
     }
-    fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64 {
-        self.inner.episode(network, conditions)
+    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64 {
+        self.inner.episode(controller, conditions)
     }
     fn episodes(
         &self,

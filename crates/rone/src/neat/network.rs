@@ -10,6 +10,7 @@
 //! `1/(1 + e^(−4.9·net))` (NEAT's steepened sigmoid); all values start at 0.
 
 use super::genome::{Genome, NodeKind};
+use crate::net::Controller;
 use std::collections::{BTreeMap, BTreeSet};
 
 /// One incoming connection of an evaluated neuron.
@@ -31,6 +32,8 @@ pub struct NeatNetwork {
     order: Vec<(usize, Vec<Incoming>)>,
     /// Indices of the outputs in `values`.
     outputs: Vec<usize>,
+    /// The output values of the last step.
+    actions: Vec<f64>,
     /// This step's values: inputs, bias, then every other node of the genome by id.
     values: Vec<f64>,
     /// The previous step's values.
@@ -105,6 +108,7 @@ impl NeatNetwork {
             inputs,
             bias,
             order,
+            actions: vec![0.0; outputs.len()],
             outputs,
             values: vec![0.0; ids.len()],
             previous: vec![0.0; ids.len()],
@@ -112,14 +116,21 @@ impl NeatNetwork {
         }
     }
 
+    /// The ids of the evaluated neurons, in evaluation order.
+    pub fn evaluation_order(&self) -> Vec<u32> {
+        self.order.iter().map(|(n, _)| self.ids[*n]).collect()
+    }
+}
+
+impl Controller for NeatNetwork {
     /// Sets every value to 0, as at the start of an episode.
-    pub fn reset(&mut self) {
+    fn reset(&mut self) {
         self.values.fill(0.0);
         self.previous.fill(0.0);
     }
 
     /// One step: reads `inputs` and returns the output values, in output-id order.
-    pub fn step(&mut self, inputs: &[f64]) -> Vec<f64> {
+    fn step(&mut self, inputs: &[f64]) -> &[f64] {
         debug_assert_eq!(inputs.len(), self.inputs);
         std::mem::swap(&mut self.values, &mut self.previous);
         self.values[..self.inputs].copy_from_slice(inputs);
@@ -138,12 +149,10 @@ impl NeatNetwork {
                 .sum();
             self.values[*node] = steepened_sigmoid(net);
         }
-        self.outputs.iter().map(|&o| self.values[o]).collect()
-    }
-
-    /// The ids of the evaluated neurons, in evaluation order.
-    pub fn evaluation_order(&self) -> Vec<u32> {
-        self.order.iter().map(|(n, _)| self.ids[*n]).collect()
+        for (action, &o) in self.actions.iter_mut().zip(&self.outputs) {
+            *action = self.values[o];
+        }
+        &self.actions
     }
 }
 

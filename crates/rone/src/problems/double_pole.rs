@@ -27,7 +27,7 @@
 //! `|θ| > 0.628329` rad (36°); each step scores 1, the failing step 0, and the episode's
 //! score is the balanced steps over the maximum.
 
-use crate::net::Network;
+use crate::net::Controller;
 use crate::problems::Problem;
 use crate::variation::{Conditions, Parameter, VariationSpace};
 use serde::{Deserialize, Serialize};
@@ -337,8 +337,8 @@ impl DoublePole {
         }
     }
 
-    /// Runs one episode of `network` (already reset) from `start`.
-    pub fn run(&self, network: &mut Network<'_>, start: State) -> Outcome {
+    /// Runs one episode of `controller` (already reset) from `start`.
+    pub fn run<C: Controller + ?Sized>(&self, controller: &mut C, start: State) -> Outcome {
         let mut state = start;
         let mut obs = [0.0; 6];
         let obs = &mut obs[..self.observation_size()];
@@ -347,7 +347,7 @@ impl DoublePole {
         let mut steps = 0;
         while steps < max_steps {
             self.observe(&state, obs);
-            let action = network.step(obs)[0];
+            let action = controller.step(obs)[0];
             self.step(&mut state, action);
             steps += 1;
             if self.failed(&state) {
@@ -376,9 +376,9 @@ impl Problem for DoublePole {
         1
     }
 
-    fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64 {
+    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64 {
         let v = &conditions.values;
-        self.run(network, [v[0], v[1], v[2], v[3], v[4], v[5]])
+        self.run(controller, [v[0], v[1], v[2], v[3], v[4], v[5]])
             .score
     }
 }

@@ -8,7 +8,7 @@
 
 pub mod double_pole;
 
-use crate::net::{Network, NetworkSpec};
+use crate::net::{Controller, Network, NetworkSpec};
 use crate::variation::{Conditions, VariationSpace};
 
 /// A task that scores a controller on one environmental condition per episode.
@@ -22,9 +22,9 @@ pub trait Problem: Sync {
     /// Number of values the controller sets each step.
     fn action_size(&self) -> usize;
 
-    /// Runs one episode of `network` (already reset) from `conditions`; returns its score
-    /// (higher is better).
-    fn episode(&self, network: &mut Network<'_>, conditions: &Conditions) -> f64;
+    /// Runs one episode of `controller` (already reset) from `conditions`; returns its
+    /// score (higher is better).
+    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64;
 
     /// Runs one episode per condition for the genome `params` of shape `spec`, writing
     /// the scores into `scores` (same length as `conditions`). The default runs them one
