@@ -1,10 +1,12 @@
-//! NEAT as a whole: the population size holds exactly, and it solves XOR, the sanity
+//! NEAT as a whole: the population size holds exactly; it solves XOR, the sanity
 //! problem NEAT users expect (Stanley & Miikkulainen 2002, section 4.2: 4,755
-//! evaluations on average, every one of 100 runs solved).
+//! evaluations on average, every one of 100 runs solved); and it solves the classic
+//! double pole with velocities (their section 5.1: 3,600 evaluations on average).
 
 use rone::neat::network::NeatNetwork;
 use rone::neat::population::{Neat, NeatParams};
 use rone::net::Controller;
+use rone::problems::double_pole::{DoublePole, DoublePoleConfig, Variant};
 use rone::seed::stream;
 
 const XOR: [([f64; 2], f64); 4] = [
@@ -61,4 +63,62 @@ fn neat_solves_xor_in_most_runs_within_a_few_thousand_evaluations() {
     assert!(solved.len() >= 8, "{runs:?}");
     let mean = solved.iter().sum::<u64>() / solved.len() as u64;
     assert!(mean < 10_000, "mean {mean} evaluations: {runs:?}");
+}
+
+/// NEAT's network with its sigmoid output o ∈ (0, 1) mapped to the double pole's action
+/// 2o − 1 (a force of (o − ½)·2·10 N, as in the NEAT reference code).
+struct Force(NeatNetwork, [f64; 1]);
+
+impl Controller for Force {
+    fn reset(&mut self) {
+        self.0.reset();
+    }
+
+    fn step(&mut self, inputs: &[f64]) -> &[f64] {
+        self.1[0] = 2.0 * self.0.step(inputs)[0] - 1.0;
+        &self.1
+    }
+}
+
+/// Evaluations until a genome balances the classic double pole with velocities for
+/// 100,000 steps from the standard start (θ1 = 0.07 rad), within `cap` evaluations.
+/// The fitness is the number of steps balanced; the bias unit emits 0.5, as in the NEAT
+/// reference code.
+fn solve_dpv(seed: u64, cap: u64) -> Option<u64> {
+    let mut config = DoublePoleConfig::for_variant(Variant::ClassicMarkov);
+    config.max_steps = 100_000;
+    let pole = DoublePole::new(&config);
+    let params = NeatParams {
+        bias_input: 0.5,
+        ..NeatParams::default()
+    };
+    let size = params.population as u64;
+    let mut neat = Neat::new(6, 1, params.clone(), &mut stream(seed, "init", 0));
+    for g in 0..cap / size {
+        let fitness: Vec<f64> = neat
+            .population
+            .iter()
+            .map(|genome| {
+                let mut controller = Force(NeatNetwork::new(genome, params.bias_input), [0.0]);
+                f64::from(
+                    pole.run(&mut controller, [0.0, 0.0, 0.07, 0.0, 0.0, 0.0])
+                        .balanced,
+                )
+            })
+            .collect();
+        if let Some(i) = fitness.iter().position(|&f| f >= 100_000.0) {
+            return Some(g * size + i as u64 + 1);
+        }
+        neat.tell(&fitness, &mut stream(seed, "tell", g));
+    }
+    None
+}
+
+/// Measured over 10 seeds: all solved, 4,510 evaluations on average with recurrent
+/// connections allowed (the default), 3,037 without.
+#[test]
+fn neat_solves_the_classic_double_pole_with_velocities() {
+    let runs: Vec<Option<u64>> = (0..5).map(|seed| solve_dpv(seed, 100_000)).collect();
+    println!("DPV evaluations to solve: {runs:?}");
+    assert!(runs.iter().flatten().count() >= 4, "{runs:?}");
 }
