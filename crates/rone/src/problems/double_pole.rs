@@ -339,6 +339,16 @@ impl DoublePole {
 
     /// Runs one episode of `controller` (already reset) from `start`.
     pub fn run<C: Controller + ?Sized>(&self, controller: &mut C, start: State) -> Outcome {
+        self.run_watched(controller, start, |_| {})
+    }
+
+    /// [`DoublePole::run`], calling `watch` with the state after every balanced step.
+    pub fn run_watched<C: Controller + ?Sized>(
+        &self,
+        controller: &mut C,
+        start: State,
+        mut watch: impl FnMut(&State),
+    ) -> Outcome {
         let mut state = start;
         let mut obs = [0.0; 6];
         let obs = &mut obs[..self.observation_size()];
@@ -353,6 +363,7 @@ impl DoublePole {
             if self.failed(&state) {
                 break;
             }
+            watch(&state);
             balanced += 1;
         }
         Outcome {

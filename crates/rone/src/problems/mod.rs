@@ -6,6 +6,7 @@
 //! that a problem can run the block in lockstep (several episodes per instruction)
 //! without any change to the run loop or the evaluator.
 
+pub mod classic;
 pub mod double_pole;
 
 use crate::net::{Controller, Network, NetworkSpec};
