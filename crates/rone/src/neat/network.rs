@@ -48,7 +48,8 @@ pub fn steepened_sigmoid(x: f64) -> f64 {
 }
 
 impl NeatNetwork {
-    /// The network of `genome`, its bias unit emitting `bias`.
+    /// The network of `genome` (laid out as [`Genome::check`] requires: inputs first,
+    /// then the bias), its bias unit emitting `bias`.
     pub fn new(genome: &Genome, bias: f64) -> Self {
         let ids: Vec<u32> = genome.nodes.iter().map(|n| n.id).collect();
         let index: BTreeMap<u32, usize> = ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
