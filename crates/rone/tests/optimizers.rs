@@ -77,12 +77,10 @@ where
     // progress on the sphere: the best of the last generation beats the first's by far
     let mut o = make();
     let first = o.ask(&mut stream(3, "ask", 0));
-    let start = Function::Sphere.value(&first[0]).min(
-        first
-            .iter()
-            .map(|x| Function::Sphere.value(x))
-            .fold(f64::INFINITY, f64::min),
-    );
+    let start = first
+        .iter()
+        .map(|x| Function::Sphere.value(x))
+        .fold(f64::INFINITY, f64::min);
     o.tell(&sphere(&first));
     let last = trace(&mut o, 3, 1..300).pop().unwrap();
     let end = last

@@ -22,11 +22,10 @@
 //! eigendecomposition every generation; and a restart of C, the paths and σ when
 //! σ ≥ 10, `Σ|C_ij|/n ≥ 100`, or σ ≥ 5 with `Σ|C_ij|/n ≥ 20`.
 
-use crate::optim::linalg::{identity, multiply, symmetric_eigen, view, view_mut};
+use crate::optim::linalg::{add_product, identity, product, symmetric_eigen, view, view_mut};
 use crate::optim::shaping::{lab_weights, ranking};
 use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
-use faer::Accum;
 use serde::{Deserialize, Serialize};
 
 /// The static parameters of CMA-ES.
@@ -278,14 +277,7 @@ impl Optimizer for Cmaes {
         for column in scaled.chunks_mut(n) {
             column.iter_mut().zip(&self.d).for_each(|(z, d)| *z *= d);
         }
-        self.y = vec![0.0; n * lambda];
-        multiply(
-            view_mut(&mut self.y, n, lambda),
-            Accum::Replace,
-            view(&self.b, n, n),
-            view(&scaled, n, lambda),
-            1.0,
-        );
+        self.y = product(view(&self.b, n, n), view(&scaled, n, lambda), 1.0);
         self.y
             .chunks(n)
             .map(|y| {
@@ -321,14 +313,7 @@ impl Optimizer for Cmaes {
             *m += self.sigma * y;
         }
         // (43) p_σ ← (1−c_σ) p_σ + √(c_σ(2−c_σ)μ_eff) C^{-1/2} ⟨y⟩_w, C^{-1/2} ⟨y⟩_w = B z_w
-        let mut b_z_w = vec![0.0; n];
-        multiply(
-            view_mut(&mut b_z_w, n, 1),
-            Accum::Replace,
-            view(&self.b, n, n),
-            view(&z_w, n, 1),
-            1.0,
-        );
+        let b_z_w = product(view(&self.b, n, n), view(&z_w, n, 1), 1.0);
         let sigma_rate = (p.c_sigma * (2.0 - p.c_sigma) * self.mu_eff).sqrt();
         for (path, step) in self.p_sigma.iter_mut().zip(&b_z_w) {
             *path = (1.0 - p.c_sigma) * *path + sigma_rate * step;
@@ -380,9 +365,8 @@ impl Optimizer for Cmaes {
             }
         }
         let count = selected.len() / n;
-        multiply(
+        add_product(
             view_mut(&mut self.covariance, n, n),
-            Accum::Add,
             view(&weighted, n, count),
             view(&selected, n, count).transpose(),
             p.c_mu,

@@ -25,15 +25,24 @@ pub fn view_mut(data: &mut [f64], rows: usize, cols: usize) -> MatMut<'_, f64> {
     MatMut::from_column_major_slice_mut(data, rows, cols)
 }
 
-/// `dst ← beta·dst + alpha·lhs·rhs` with `beta` 0 (`Accum::Replace`) or 1 (`Accum::Add`).
-pub fn multiply(
-    dst: MatMut<'_, f64>,
-    accum: Accum,
-    lhs: MatRef<'_, f64>,
-    rhs: MatRef<'_, f64>,
-    alpha: f64,
-) {
-    matmul(dst, accum, lhs, rhs, alpha, Par::Seq);
+/// `alpha·lhs·rhs`, column-major.
+pub fn product(lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, alpha: f64) -> Vec<f64> {
+    let (rows, cols) = (lhs.nrows(), rhs.ncols());
+    let mut out = vec![0.0; rows * cols];
+    matmul(
+        view_mut(&mut out, rows, cols),
+        Accum::Replace,
+        lhs,
+        rhs,
+        alpha,
+        Par::Seq,
+    );
+    out
+}
+
+/// `dst ← dst + alpha·lhs·rhs`.
+pub fn add_product(dst: MatMut<'_, f64>, lhs: MatRef<'_, f64>, rhs: MatRef<'_, f64>, alpha: f64) {
+    matmul(dst, Accum::Add, lhs, rhs, alpha, Par::Seq);
 }
 
 /// The eigendecomposition of the symmetric `n×n` matrix `a` (its lower half is read):
@@ -64,14 +73,7 @@ pub fn symmetric_expm(a: &[f64], n: usize) -> Option<Vec<f64>> {
         let e = value.exp();
         scaled[j * n..(j + 1) * n].iter_mut().for_each(|v| *v *= e);
     }
-    let mut out = vec![0.0; n * n];
-    multiply(
-        view_mut(&mut out, n, n),
-        Accum::Replace,
-        view(&scaled, n, n),
-        view(&vectors, n, n).transpose(),
-        1.0,
-    );
+    let out = product(view(&scaled, n, n), view(&vectors, n, n).transpose(), 1.0);
     Some(out)
 }
 
@@ -96,38 +98,16 @@ pub fn times_expm_low_rank(
     let r = qr.thin_R();
     let rank = r.nrows();
     let r_scaled = faer::Mat::from_fn(rank, k, |i, j| r[(i, j)] * m[j]);
-    let mut t = vec![0.0; rank * rank];
-    multiply(
-        view_mut(&mut t, rank, rank),
-        Accum::Replace,
-        r_scaled.as_ref(),
-        r.transpose(),
-        1.0,
-    );
+    let t = product(r_scaled.as_ref(), r.transpose(), 1.0);
     let mut e = symmetric_expm(&t, rank)?;
     for i in 0..rank {
         e[i * rank + i] -= 1.0;
     }
-    let mut bq = vec![0.0; n * rank];
-    multiply(
-        view_mut(&mut bq, n, rank),
-        Accum::Replace,
-        view(b, n, n),
-        q.as_ref(),
-        1.0,
-    );
-    let mut w = vec![0.0; n * rank];
-    multiply(
-        view_mut(&mut w, n, rank),
-        Accum::Replace,
-        view(&bq, n, rank),
-        view(&e, rank, rank),
-        1.0,
-    );
+    let bq = product(view(b, n, n), q.as_ref(), 1.0);
+    let w = product(view(&bq, n, rank), view(&e, rank, rank), 1.0);
     let mut out = b.to_vec();
-    multiply(
+    add_product(
         view_mut(&mut out, n, n),
-        Accum::Add,
         view(&w, n, rank),
         q.transpose(),
         1.0,
@@ -171,14 +151,7 @@ mod tests {
                 }
             }
             let e = symmetric_expm(&x, n).unwrap();
-            let mut full = vec![0.0; n * n];
-            multiply(
-                view_mut(&mut full, n, n),
-                Accum::Replace,
-                view(&b, n, n),
-                view(&e, n, n),
-                1.0,
-            );
+            let full = product(view(&b, n, n), view(&e, n, n), 1.0);
             let low = times_expm_low_rank(&b, n, &s, k, &m).unwrap();
             for (a, b) in full.iter().zip(&low) {
                 assert!((a - b).abs() < 1e-12, "n={n} k={k}: {a} vs {b}");

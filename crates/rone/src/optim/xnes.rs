@@ -21,13 +21,10 @@
 //! exactly into this module's σ line [A5.13] and an additive step on log B, with
 //! η_σ = η_B = 2η = min(1/d, 1/4); that is how it is computed here.
 
-use crate::optim::linalg::{
-    identity, multiply, symmetric_expm, times_expm_low_rank, view, view_mut,
-};
+use crate::optim::linalg::{identity, product, symmetric_expm, times_expm_low_rank, view};
 use crate::optim::shaping::{lab_weights, nes_utilities, ranking};
 use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
-use faer::Accum;
 use serde::{Deserialize, Serialize};
 
 /// The static parameters of xNES.
@@ -135,10 +132,7 @@ impl Optimizer for Xnes {
         // [A5.4] s_k ~ N(0, I)
         self.samples = standard_normal_matrix(rng, d, lambda);
         // [A5.5] z_k = μ + σ B s_k
-        let mut z = vec![0.0; d * lambda];
-        multiply(
-            view_mut(&mut z, d, lambda),
-            Accum::Replace,
+        let z = product(
             view(&self.b, d, d),
             view(&self.samples, d, lambda),
             self.sigma,
@@ -180,10 +174,7 @@ impl Optimizer for Xnes {
             / d as f64
             - total_utility;
         // [A5.12] μ ← μ + η_μ σ B G_δ
-        let mut step = vec![0.0; d];
-        multiply(
-            view_mut(&mut step, d, 1),
-            Accum::Replace,
+        let step = product(
             view(&self.b, d, d),
             view(&g_delta, d, 1),
             self.params.eta_mu * self.sigma,
@@ -211,10 +202,7 @@ impl Optimizer for Xnes {
                 for (column, &u) in weighted.chunks_mut(d).zip(&u) {
                     column.iter_mut().for_each(|s| *s *= u);
                 }
-                let mut g_b = vec![0.0; d * d];
-                multiply(
-                    view_mut(&mut g_b, d, d),
-                    Accum::Replace,
+                let mut g_b = product(
                     view(&weighted, d, lambda),
                     view(&self.samples, d, lambda).transpose(),
                     1.0,
