@@ -66,11 +66,12 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         jobs: usize,
     },
-    /// Reproduce one of the paper's studies (table1: methods × F; table2: methods × NEE)
+    /// Reproduce one of the paper's studies (table1: methods × F; table2: methods × NEE;
+    /// fig6, fig7, fig8: each method with its best F and NEE, one study with one folder)
     /// at any scale of its budget: runs the sweep, then writes its report beside the
-    /// paper's table.
+    /// paper's numbers.
     Reproduce {
-        /// The study: table1 or table2.
+        /// The study: table1, table2, fig6, fig7 or fig8.
         study: Study,
         /// Multiplies every run's budget (1.0 = the paper's 32·10⁶ episodes).
         #[arg(long, default_value_t = 1.0)]
@@ -78,19 +79,29 @@ enum Command {
         /// Runs per cell (the paper: 40).
         #[arg(long, default_value_t = 40)]
         replications: usize,
-        /// The results folder (default: studies/<study>-scale<scale>).
+        /// The results folder (default: studies/<study>-scale<scale>, the study being
+        /// table1, table2 or figures).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Runs at a time, 0 = one per core.
         #[arg(long, default_value_t = 0)]
         jobs: usize,
+        /// Compare only the cells that differ in this key alone (as in
+        /// method.frequency); default: every pair.
+        #[arg(long, value_name = "KEY")]
+        compare: Option<String>,
     },
     /// Write a sweep folder's report: report.md (the table per cell, with mean, median
     /// and IQR, and the pairwise Mann-Whitney U tests, Bonferroni-corrected) and
-    /// report.json (every number).
+    /// report.json (every number), and the figures (box plot, best so far, when the best
+    /// was found) as SVG and PNG.
     Report {
         /// The sweep's results folder.
         dir: PathBuf,
+        /// Compare only the cells that differ in this key alone (as in
+        /// method.frequency); default: every pair.
+        #[arg(long, value_name = "KEY")]
+        compare: Option<String>,
     },
 }
 
@@ -393,6 +404,7 @@ fn reproduce_command(
     replications: usize,
     out: Option<PathBuf>,
     jobs: usize,
+    compare: Option<&str>,
 ) -> Result<()> {
     anyhow::ensure!(
         scale.is_finite() && scale > 0.0,
@@ -404,7 +416,7 @@ fn reproduce_command(
     let text = study.sweep(scale, replications);
     let sweep_path = out.join("sweep.toml");
     let sweep = Sweep::load(&text, &sweep_path)?;
-    std::fs::create_dir_all(&out).with_context(|| format!("{}: cannot create", out.display()))?;
+    sweep.prepare(&out)?;
     std::fs::write(&sweep_path, &text)
         .with_context(|| format!("{}: cannot write", sweep_path.display()))?;
     let study_path = out.join("study.json");
@@ -420,11 +432,11 @@ fn reproduce_command(
         done.runs,
         done.skipped
     );
-    report_command(&out)
+    report_command(&out, compare)
 }
 
-fn report_command(dir: &Path) -> Result<()> {
-    let report = Report::of(dir)?;
+fn report_command(dir: &Path, compare: Option<&str>) -> Result<()> {
+    let report = Report::of(dir, compare)?;
     report.write(dir)?;
     let missing: usize = report.rows.iter().map(|r| r.missing.len()).sum();
     eprintln!(
@@ -453,14 +465,15 @@ fn main() -> ExitCode {
         Command::Functions(args) => functions_command(args),
         Command::Classic(args) => classic_command(args),
         Command::Sweep { sweep, out, jobs } => sweep_command(&sweep, out, jobs),
-        Command::Report { dir } => report_command(&dir),
+        Command::Report { dir, compare } => report_command(&dir, compare.as_deref()),
         Command::Reproduce {
             study,
             scale,
             replications,
             out,
             jobs,
-        } => reproduce_command(study, scale, replications, out, jobs),
+            compare,
+        } => reproduce_command(study, scale, replications, out, jobs, compare.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -532,4 +532,45 @@ fn sweep_runs_a_grid_and_skips_what_is_done() {
         &rone(&["sweep", "nothing.toml"], p),
         &["nothing.toml", "cannot read"],
     );
+    let output = rone(
+        &["report", "sweeps/grid", "--compare", "method.frequency"],
+        p,
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let md = std::fs::read_to_string(p.join("sweeps/grid/report.md")).unwrap();
+    assert!(
+        md.contains("between the cells that differ in `method.frequency` alone"),
+        "{md}"
+    );
+    fails_with(
+        &rone(&["report", "sweeps/grid", "--compare", "method.nee"], p),
+        &["--compare method.nee", "method.frequency"],
+    );
+}
+
+#[test]
+fn the_figures_study_runs_once_for_its_three_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let args = ["--scale", "0.00015", "--replications", "1", "--out", "figs"];
+    let output = rone(&[&["reproduce", "fig6"][..], &args].concat(), p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stderr(&output).contains("5 runs (0 already finished)"));
+    let output = rone(&[&["reproduce", "fig8"][..], &args].concat(), p);
+    assert!(stderr(&output).contains("5 runs (5 already finished)"));
+    let md = std::fs::read_to_string(p.join("figs/report.md")).unwrap();
+    assert!(md.contains("Beside the paper (Figures 6, 7 and 8)"), "{md}");
+    assert!(
+        md.contains("| xNES | 0.") && md.contains("/ 0.607 |"),
+        "{md}"
+    );
+    for figure in ["performance", "best-so-far", "best-found"] {
+        assert!(p.join("figs").join(format!("{figure}.png")).is_file());
+    }
+    // Another study in the same folder is refused, and the folder keeps its study.
+    let output = rone(&[&["reproduce", "table1"][..], &args].concat(), p);
+    fails_with(&output, &["another sweep"]);
+    let study = std::fs::read_to_string(p.join("figs/study.json")).unwrap();
+    assert!(study.contains("\"figures\""), "{study}");
+    fails_with(&rone(&["reproduce", "fig9"], p), &["fig9", "fig6"]);
 }

@@ -156,64 +156,106 @@ impl TukeyBox {
     }
 }
 
-/// A box plot of `groups` (label, values) as SVG, `width`×`height` pixels.
+/// The boxes of one category of a box plot: its label under the axis and its boxes,
+/// each (series, values); a series with an empty name is drawn plain, and every series
+/// with a name has its colour and an entry in the legend.
+pub type BoxCategory = (String, Vec<(String, Vec<f64>)>);
+
+/// A box plot of `categories` as SVG, `width`×`height` pixels: each category's boxes
+/// side by side above its label.
 pub fn box_plot(
-    groups: &[(String, Vec<f64>)],
+    categories: &[BoxCategory],
     title: &str,
     y_label: &str,
     (width, height): (u32, u32),
 ) -> Result<String, FigureError> {
-    if let Some((label, _)) = groups.iter().find(|(_, v)| v.is_empty()) {
-        return Err(FigureError::Empty(label.clone()));
+    let boxes = categories
+        .iter()
+        .flat_map(|(c, b)| b.iter().map(move |b| (c, b)));
+    if let Some((category, (series, _))) = boxes.clone().find(|(_, (_, v))| v.is_empty()) {
+        return Err(FigureError::Empty(
+            format!("{category} {series}").trim().to_string(),
+        ));
     }
-    let boxes: Vec<TukeyBox> = groups.iter().map(|(_, v)| TukeyBox::of(v)).collect();
-    let all = groups.iter().flat_map(|(_, v)| v.iter().copied());
+    // The named series in order of appearance: their colours and legend.
+    let mut series: Vec<&str> = Vec::new();
+    for (_, (name, _)) in boxes.clone() {
+        if !name.is_empty() && !series.contains(&name.as_str()) {
+            series.push(name);
+        }
+    }
+    let all = boxes.flat_map(|(_, (_, v))| v.iter().copied());
     let (min, max) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     });
+    // With a legend, headroom above the boxes for it.
+    let max = max + (max - min) * 0.08 * series.len() as f64;
     let y = padded(min, max);
     let y0 = y.start;
-    let n = groups.len();
+    let n = categories.len();
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         let mut chart = chart(&root, title, -0.5f64..(n as f64 - 0.5), y)?;
         draw_axes(&mut chart, ("", y_label), true)?;
         let line = BLACK.stroke_width(2);
-        for (i, b) in boxes.iter().enumerate() {
-            let x = i as f64;
-            let half = 0.3;
-            chart
-                .draw_series([Rectangle::new(
-                    [(x - half, b.q1), (x + half, b.q3)],
-                    RGBColor(170, 200, 235).filled(),
-                )])
-                .map_err(draw_error)?;
-            let segments = [
-                [(x - half, b.q1), (x + half, b.q1)],
-                [(x - half, b.q3), (x + half, b.q3)],
-                [(x - half, b.q1), (x - half, b.q3)],
-                [(x + half, b.q1), (x + half, b.q3)],
-                [(x - half, b.median), (x + half, b.median)],
-                [(x, b.q3), (x, b.high)],
-                [(x, b.q1), (x, b.low)],
-                [(x - half / 2.0, b.high), (x + half / 2.0, b.high)],
-                [(x - half / 2.0, b.low), (x + half / 2.0, b.low)],
-            ];
-            chart
-                .draw_series(segments.map(|s| PathElement::new(s.to_vec(), line)))
-                .map_err(draw_error)?;
-            chart
-                .draw_series(
-                    b.outliers
-                        .iter()
-                        .map(|&v| Circle::new((x, v), 4, BLACK.stroke_width(1))),
-                )
-                .map_err(draw_error)?;
-            // The group's label under the axis, centred on its box.
-            label_under(&root, chart.backend_coord(&(x, y0)), &groups[i].0)?;
+        let plain = RGBColor(170, 200, 235);
+        for (c, (label, category)) in categories.iter().enumerate() {
+            let step = 0.9 / category.len() as f64;
+            for (k, (name, values)) in category.iter().enumerate() {
+                let b = TukeyBox::of(values);
+                let x = c as f64 - 0.45 + step * (k as f64 + 0.5);
+                let half = (step * 0.35).min(0.3);
+                let fill = match series.iter().position(|s| s == name) {
+                    Some(i) => Palette99::pick(i).to_rgba(),
+                    None => plain.to_rgba(),
+                };
+                chart
+                    .draw_series([Rectangle::new(
+                        [(x - half, b.q1), (x + half, b.q3)],
+                        fill.filled(),
+                    )])
+                    .map_err(draw_error)?;
+                let segments = [
+                    [(x - half, b.q1), (x + half, b.q1)],
+                    [(x - half, b.q3), (x + half, b.q3)],
+                    [(x - half, b.q1), (x - half, b.q3)],
+                    [(x + half, b.q1), (x + half, b.q3)],
+                    [(x - half, b.median), (x + half, b.median)],
+                    [(x, b.q3), (x, b.high)],
+                    [(x, b.q1), (x, b.low)],
+                    [(x - half / 2.0, b.high), (x + half / 2.0, b.high)],
+                    [(x - half / 2.0, b.low), (x + half / 2.0, b.low)],
+                ];
+                chart
+                    .draw_series(segments.map(|s| PathElement::new(s.to_vec(), line)))
+                    .map_err(draw_error)?;
+                chart
+                    .draw_series(
+                        b.outliers
+                            .iter()
+                            .map(|&v| Circle::new((x, v), 4, BLACK.stroke_width(1))),
+                    )
+                    .map_err(draw_error)?;
+            }
+            // The category's label under the axis, centred on its boxes.
+            label_under(&root, chart.backend_coord(&(c as f64, y0)), label)?;
         }
-        root.present().map_err(draw_error)?;
+        if series.is_empty() {
+            root.present().map_err(draw_error)?;
+        } else {
+            for (i, name) in series.iter().enumerate() {
+                let color = Palette99::pick(i);
+                chart
+                    .draw_series(std::iter::empty::<Rectangle<(f64, f64)>>())
+                    .map_err(draw_error)?
+                    .label(name.to_string())
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 6), (x + 14, y + 6)], color.filled())
+                    });
+            }
+            legend_and_present(&mut chart, &root)?;
+        }
     }
     Ok(svg)
 }
@@ -412,10 +454,12 @@ mod tests {
 
     #[test]
     fn a_box_plot_draws_every_group_and_renders_with_its_text() {
+        let plain =
+            |label: &str, values: Vec<f64>| (label.to_string(), vec![(String::new(), values)]);
         let groups = vec![
-            ("xNES".to_string(), vec![0.5, 0.55, 0.6, 0.52, 0.58, 0.1]),
-            ("CMA-ES".to_string(), vec![0.4, 0.45, 0.5, 0.42]),
-            ("SSS".to_string(), vec![0.3]),
+            plain("xNES", vec![0.5, 0.55, 0.6, 0.52, 0.58, 0.1]),
+            plain("CMA-ES", vec![0.4, 0.45, 0.5, 0.42]),
+            plain("SSS", vec![0.3]),
         ];
         let svg = box_plot(&groups, "Performance", "best performance", (800, 500)).unwrap();
         for label in ["xNES", "CMA-ES", "SSS", "Performance", "best performance"] {
@@ -434,7 +478,37 @@ mod tests {
             .filter(|p| p.red() < 80 && p.green() < 80 && p.blue() < 80)
             .count();
         assert!(dark > 3000, "{dark} dark pixels");
-        let empty = vec![("none".to_string(), vec![])];
+        let empty = vec![plain("none", vec![])];
         assert!(box_plot(&empty, "t", "y", (100, 100)).is_err());
+    }
+
+    #[test]
+    fn a_grouped_box_plot_colours_each_series_and_names_it_in_the_legend() {
+        let category = |label: &str, shift: f64| {
+            let boxes = ["SSS", "xNES"]
+                .iter()
+                .enumerate()
+                .map(|(k, s)| {
+                    let values = (0..5)
+                        .map(|i| shift + k as f64 + f64::from(i) * 0.1)
+                        .collect();
+                    (s.to_string(), values)
+                })
+                .collect();
+            (label.to_string(), boxes)
+        };
+        let categories = vec![category("F 0.0", 0.0), category("F 1.0", 0.5)];
+        let svg = box_plot(&categories, "By F", "best performance", (800, 500)).unwrap();
+        for text in ["F 0.0", "F 1.0", "SSS", "xNES", "By F"] {
+            assert!(svg.contains(text), "{text} missing");
+        }
+        // The background, 4 boxes, the legend's fill and border, and its 2 swatches.
+        assert_eq!(svg.matches("<rect").count(), 1 + 4 + 2 + 2, "{svg}");
+        let sss = Palette99::pick(0).to_rgba();
+        let colour = format!("#{:02X}{:02X}{:02X}", sss.0, sss.1, sss.2);
+        assert!(
+            svg.matches(&colour).count() >= 3,
+            "{colour} is not SSS's fill"
+        );
     }
 }

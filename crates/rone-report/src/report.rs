@@ -1,23 +1,27 @@
-//! `rone report DIR`: the table of a sweep folder. One row per cell (its grid settings),
-//! with the number of finished runs and the mean, median and IQR of their best
-//! performance and of their test score; then every pair of cells compared by a
-//! two-sided Mann-Whitney U test on the best performance, Bonferroni-corrected.
-//! Written as `report.md` (for people), `report.json` (every number, for tools) and
-//! `performance.svg` / `performance.png` (the box plot of each cell's best performance)
-//! `best-so-far.svg` / `.png` (each cell's best performance so far against the
-//! episodes used: the mean over its runs, the band between their quartiles, at 50
-//! points) and `best-found.svg` / `.png` (the paper's Figure 8: the fraction of each
-//! cell's runs whose best controller was found in each tenth of the run, by episodes).
+//! `rone report DIR`: the table of a sweep folder. One row per cell (its settings), with
+//! the number of finished runs and the mean, median and IQR of their best performance
+//! and of their test score; then pairs of cells compared by a two-sided Mann-Whitney U
+//! test on the best performance, Bonferroni-corrected for the number of pairs compared:
+//! every pair, or with `--compare KEY` the cells that differ in KEY alone. Written as
+//! `report.md` (for people), `report.json` (every number, for tools) and the figures as
+//! SVG and PNG: `performance` (the box plot of each cell's best performance),
+//! `best-so-far` (each cell's best performance so far against the episodes used: the
+//! mean over its runs, the band between their quartiles, at 50 points) and `best-found`
+//! (the paper's Figure 8: the fraction of each cell's runs whose best controller was
+//! found in each tenth of the run, by episodes).
 //!
 //! A folder made by `rone reproduce` (its `study.json` names the study) also gets the
-//! measured table in the paper's layout, each cell's mean beside the paper's.
+//! measured table in the paper's layout, each cell's mean beside the paper's; its cells
+//! are named as the paper names them, its box plot grouped by the table's columns with
+//! one colour per method, and the differences the paper states are checked against the
+//! measured tests.
 //!
 //! A run counts only if its `summary.json` reads back as a finished run's summary with
 //! the seed the manifest gives it; every other run is listed as missing, never mixed
 //! into the statistics.
 
-use crate::figures::{Curve, FigureError, band_plot, box_plot, grouped_bars, png};
-use crate::reproduce::{PaperTable, Study};
+use crate::figures::{BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, png};
+use crate::reproduce::{PaperEntry, PaperTable, Study};
 use crate::stats::{CellSummary, Comparison, StatsError, pairwise};
 use rone::sweep::{Manifest, SweepError};
 use serde::Serialize;
@@ -32,7 +36,16 @@ pub const ALPHA: f64 = 0.05;
 pub struct Row {
     /// The cell, from 0.
     pub cell: usize,
-    /// Its grid settings.
+    /// Its name in the comparisons: the paper's for a study's cell, else its settings.
+    pub label: String,
+    /// Its shorter name in figures: the paper's, else its settings' values.
+    #[serde(skip)]
+    pub figure_label: String,
+    /// Its place in a grouped box plot, (category, series): a study's column and
+    /// method (none: a category of its own).
+    #[serde(skip)]
+    pub figure_group: Option<(String, String)>,
+    /// Its settings.
     pub settings: Vec<String>,
     /// The best performance of its finished runs.
     pub performance: Option<CellSummary>,
@@ -54,13 +67,16 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// The pairwise tests on the best performance, cells with at least one finished run.
     pub comparisons: Vec<Comparison>,
+    /// The key the comparisons are across (none: every pair of cells).
+    pub compared_across: Option<String>,
     /// The significance level.
     pub alpha: f64,
     /// For a study of the paper: its table beside the measured one.
     pub paper: Option<BesideThePaper>,
-    /// Each cell with finished runs: its short label and best performances.
+    /// The best performances of the cells with finished runs, as the box plot groups
+    /// them.
     #[serde(skip)]
-    pub performances: Vec<(String, Vec<f64>)>,
+    pub performances: Vec<BoxCategory>,
     /// Each cell's best-so-far curve.
     #[serde(skip)]
     pub curves: Vec<Curve>,
@@ -116,17 +132,33 @@ pub struct PaperCell {
     pub measured: Option<CellSummary>,
 }
 
+/// A difference the paper states, checked against the measured one.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ClaimCheck {
+    /// One method.
+    pub a: &'static str,
+    /// The other.
+    pub b: &'static str,
+    /// Whether the paper found them to differ.
+    pub paper_differ: bool,
+    /// The measured comparison (none if either cell has no finished run or the pair was
+    /// not compared).
+    pub measured: Option<Comparison>,
+}
+
 /// A study's measured table in the paper's layout.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct BesideThePaper {
     /// The study.
     pub study: Study,
-    /// The key of the columns.
-    pub column_key: &'static str,
+    /// What the columns are.
+    pub column_title: &'static str,
     /// The column values.
     pub columns: Vec<&'static str>,
     /// The cells, row by row.
     pub cells: Vec<PaperCell>,
+    /// The paper's stated differences, checked.
+    pub claims: Vec<ClaimCheck>,
 }
 
 /// The study a folder was made for, from its `study.json`.
@@ -136,33 +168,55 @@ fn study_of(dir: &Path) -> Option<Study> {
     serde_json::from_value(value["study"].clone()).ok()
 }
 
+/// The paper's entry for a cell with `settings`, if it is one of `table`'s.
+fn entry_of<'t>(table: &'t PaperTable, settings: &[String]) -> Option<&'t PaperEntry> {
+    table
+        .rows
+        .iter()
+        .flat_map(|(_, entries)| entries)
+        .find(|e| e.settings.iter().all(|s| settings.contains(s)))
+}
+
 impl BesideThePaper {
-    /// `table`'s cells matched with `rows` by their settings.
-    fn new(table: PaperTable, rows: &[Row]) -> Self {
+    /// `table`'s cells matched with `rows` by their settings, and its claims with
+    /// `comparisons` by the cells' labels.
+    fn new(table: PaperTable, rows: &[Row], comparisons: &[Comparison]) -> Self {
         let mut cells = Vec::new();
-        for (method, name, values) in &table.rows {
-            for (column, &paper) in table.columns.iter().zip(values) {
-                let wanted = [
-                    format!("algorithm.name={name:?}"),
-                    format!("{}={column}", table.column_key),
-                ];
+        for (method, entries) in &table.rows {
+            for entry in entries {
                 let measured = rows
                     .iter()
-                    .find(|r| wanted.iter().all(|w| r.settings.contains(w)))
+                    .find(|r| entry.settings.iter().all(|s| r.settings.contains(s)))
                     .and_then(|r| r.performance.clone());
                 cells.push(PaperCell {
                     method,
-                    column,
-                    paper,
+                    column: entry.column,
+                    paper: entry.paper,
                     measured,
                 });
             }
         }
+        let claims = table
+            .claims
+            .iter()
+            .map(|claim| ClaimCheck {
+                a: claim.a,
+                b: claim.b,
+                paper_differ: claim.differ,
+                measured: comparisons
+                    .iter()
+                    .find(|c| {
+                        (c.a == claim.a && c.b == claim.b) || (c.a == claim.b && c.b == claim.a)
+                    })
+                    .cloned(),
+            })
+            .collect();
         BesideThePaper {
             study: table.study,
-            column_key: table.column_key,
+            column_title: table.column_title,
             columns: table.columns,
             cells,
+            claims,
         }
     }
 }
@@ -179,6 +233,14 @@ pub enum ReportError {
     /// A figure could not be drawn.
     #[error(transparent)]
     Figure(#[from] FigureError),
+    /// The key to compare across is not a setting of the cells.
+    #[error("--compare {key}: no two cells differ in {key} alone (the cells set: {keys})")]
+    Compare {
+        /// The key asked for.
+        key: String,
+        /// The keys the cells set.
+        keys: String,
+    },
     /// A report file could not be written.
     #[error("{path}: {source}")]
     Write {
@@ -239,10 +301,26 @@ fn label(settings: &[String]) -> String {
     }
 }
 
+/// The key of a setting `key=value`.
+fn key_of(setting: &str) -> &str {
+    setting.split_once('=').map_or(setting, |(k, _)| k)
+}
+
+/// Whether two cells' settings differ in `key` and in nothing else.
+fn differ_only_in(a: &[String], b: &[String], key: &str) -> bool {
+    let others =
+        |s: &[String]| -> Vec<String> { s.iter().filter(|s| key_of(s) != key).cloned().collect() };
+    a != b && others(a) == others(b)
+}
+
 impl Report {
-    /// The report of the sweep folder `dir`.
-    pub fn of(dir: &Path) -> Result<Self, ReportError> {
+    /// The report of the sweep folder `dir`, comparing every pair of cells, or with
+    /// `compare_across = Some(key)` only the cells that differ in `key` alone (Bonferroni
+    /// then corrects for those comparisons).
+    pub fn of(dir: &Path, compare_across: Option<&str>) -> Result<Self, ReportError> {
         let manifest = Manifest::read(dir)?;
+        let paper = study_of(dir).map(Study::paper);
+        let entry = |settings: &[String]| paper.as_ref().and_then(|t| entry_of(t, settings));
         let mut rows: Vec<Row> = Vec::new();
         let mut samples: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
         let mut histories: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
@@ -251,6 +329,13 @@ impl Report {
             if rows.last().is_none_or(|r| r.cell != run.cell) {
                 rows.push(Row {
                     cell: run.cell,
+                    label: entry(&run.settings)
+                        .map_or_else(|| label(&run.settings), |e| e.label.clone()),
+                    figure_label: entry(&run.settings)
+                        .map_or_else(|| short_label(&run.settings), |e| e.label.clone()),
+                    figure_group: entry(&run.settings)
+                        .filter(|e| !e.group.is_empty())
+                        .map(|e| (e.group.clone(), e.method.to_string())),
                     settings: run.settings.clone(),
                     performance: None,
                     test: None,
@@ -285,27 +370,63 @@ impl Report {
                 row.best_found = counts.iter().map(|&c| c as f64 / n).collect();
             }
         }
-        let groups: Vec<(String, Vec<f64>)> = rows
+        // The cells with finished runs and their performances.
+        let finished: Vec<(&Row, &Vec<f64>)> = rows
             .iter()
             .zip(&samples)
             .filter(|(_, (p, _))| !p.is_empty())
-            .map(|(row, (p, _))| (label(&row.settings), p.clone()))
+            .map(|(row, (p, _))| (row, p))
             .collect();
-        let paper = study_of(dir).map(|study| BesideThePaper::new(study.paper(), &rows));
-        let performances = rows
+        let groups: Vec<(String, Vec<f64>)> = finished
             .iter()
-            .zip(&samples)
-            .filter(|(_, (p, _))| !p.is_empty())
-            .map(|(row, (p, _))| (short_label(&row.settings), p.clone()))
+            .map(|(row, p)| (row.label.clone(), p.to_vec()))
             .collect();
+        let comparisons = match compare_across {
+            None => pairwise(&groups, |_, _| true, ALPHA)?,
+            Some(key) => {
+                let settings = |i: usize| &finished[i].0.settings;
+                let compared = |i, j| differ_only_in(settings(i), settings(j), key);
+                let any_pair = (0..rows.len()).any(|i| {
+                    (i + 1..rows.len())
+                        .any(|j| differ_only_in(&rows[i].settings, &rows[j].settings, key))
+                });
+                if !any_pair {
+                    let mut keys: Vec<&str> = rows
+                        .iter()
+                        .flat_map(|r| r.settings.iter().map(|s| key_of(s)))
+                        .collect();
+                    keys.sort_unstable();
+                    keys.dedup();
+                    return Err(ReportError::Compare {
+                        key: key.to_string(),
+                        keys: keys.join(", "),
+                    });
+                }
+                pairwise(&groups, compared, ALPHA)?
+            }
+        };
+        // The box plot's categories in order of appearance.
+        let mut performances: Vec<BoxCategory> = Vec::new();
+        for (row, p) in &finished {
+            let (category, series) = row
+                .figure_group
+                .clone()
+                .unwrap_or_else(|| (row.figure_label.clone(), String::new()));
+            match performances.iter_mut().find(|(c, _)| *c == category) {
+                Some((_, boxes)) => boxes.push((series, p.to_vec())),
+                None => performances.push((category, vec![(series, p.to_vec())])),
+            }
+        }
         let curves = rows
             .iter()
             .zip(&histories)
-            .filter_map(|(row, runs)| curve(short_label(&row.settings), runs))
+            .filter_map(|(row, runs)| curve(row.figure_label.clone(), runs))
             .collect();
+        let paper = paper.map(|table| BesideThePaper::new(table, &rows, &comparisons));
         Ok(Report {
             format: "rone-report/1",
-            comparisons: pairwise(&groups, ALPHA)?,
+            comparisons,
+            compared_across: compare_across.map(str::to_string),
             rows,
             alpha: ALPHA,
             paper,
@@ -329,10 +450,15 @@ impl Report {
         };
         for row in &self.rows {
             let runs = row.performance.as_ref().map_or(0, |p| p.n);
+            let cell = if row.label == label(&row.settings) {
+                row.cell.to_string()
+            } else {
+                format!("{} ({})", row.cell, row.label)
+            };
             let _ = writeln!(
                 md,
                 "| {} | {} | {} | {} | {} |",
-                row.cell,
+                cell,
                 label(&row.settings),
                 runs,
                 cells(&row.performance),
@@ -343,9 +469,9 @@ impl Report {
             let _ = writeln!(
                 md,
                 "\n## Beside the paper ({})\n\nMean best performance, measured (runs) / the \
-                 paper's, by method and `{}`.\n",
-                paper.study.name(),
-                paper.column_key
+                 paper's, by method and {}.\n",
+                paper.study.title(),
+                paper.column_title
             );
             let _ = writeln!(md, "| method | {} |", paper.columns.join(" | "));
             let _ = writeln!(md, "|---|{}", "---|".repeat(paper.columns.len()));
@@ -358,6 +484,55 @@ impl Report {
                     })
                     .collect();
                 let _ = writeln!(md, "| {} | {} |", row[0].method, cells.join(" | "));
+            }
+        }
+        if let Some(paper) = self.paper.as_ref().filter(|p| !p.claims.is_empty()) {
+            let _ = writeln!(
+                md,
+                "\n## The paper's findings ({})\n\nThe pairs whose difference the paper \
+                 states (Mann-Whitney U, Bonferroni, p < 0.05), and what the measured runs \
+                 show.\n\n| a | b | the paper | corrected p | measured | higher median | agrees |\n\
+                 |---|---|---|---|---|---|---|",
+                paper.study.title()
+            );
+            let verdict = |differ: bool| if differ { "differ" } else { "do not differ" };
+            for claim in &paper.claims {
+                let measured = match &claim.measured {
+                    Some(c) => {
+                        let median = |name: &str| {
+                            self.rows
+                                .iter()
+                                .find(|r| r.label == name)
+                                .and_then(|r| r.performance.as_ref())
+                                .map(|p| p.median)
+                        };
+                        let higher = if median(&c.a) >= median(&c.b) {
+                            &c.a
+                        } else {
+                            &c.b
+                        };
+                        format!(
+                            "{:.4} | {} | {} | {}",
+                            c.p_bonferroni,
+                            verdict(c.significant),
+                            higher,
+                            if c.significant == claim.paper_differ {
+                                "yes"
+                            } else {
+                                "no"
+                            }
+                        )
+                    }
+                    None => "– | not compared | – | –".into(),
+                };
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {} | {} |",
+                    claim.a,
+                    claim.b,
+                    verdict(claim.paper_differ),
+                    measured
+                );
             }
         }
         let missing: Vec<&String> = self.rows.iter().flat_map(|r| &r.missing).collect();
@@ -373,8 +548,13 @@ impl Report {
         let _ = writeln!(
             md,
             "\n## Pairwise comparisons of the best performance\n\nTwo-sided Mann-Whitney U \
-             tests; p corrected by Bonferroni for {} comparisons; significant when the \
+             tests{}; p corrected by Bonferroni for {} comparisons; significant when the \
              corrected p < {}.\n",
+            self.compared_across
+                .as_ref()
+                .map_or(String::new(), |k| format!(
+                    " between the cells that differ in `{k}` alone"
+                )),
             self.comparisons.len(),
             self.alpha
         );
@@ -409,7 +589,8 @@ impl Report {
             write(&format!("{name}.svg"), svg.as_bytes())
         };
         if !self.performances.is_empty() {
-            let width = (90 * self.performances.len() as u32).max(800);
+            let boxes: usize = self.performances.iter().map(|(_, b)| b.len()).sum();
+            let width = (40 * boxes as u32 + 50 * self.performances.len() as u32 + 100).max(800);
             let svg = box_plot(
                 &self.performances,
                 "Best performance of each cell's runs",
@@ -431,7 +612,7 @@ impl Report {
             .rows
             .iter()
             .filter(|r| !r.best_found.is_empty())
-            .map(|r| (short_label(&r.settings), r.best_found.clone()))
+            .map(|r| (r.figure_label.clone(), r.best_found.clone()))
             .collect();
         if !found.is_empty() {
             let tenths: Vec<String> = (1..=10).map(|t| format!("{t}/10")).collect();

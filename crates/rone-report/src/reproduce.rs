@@ -1,10 +1,16 @@
-//! The paper's studies as presets (`rone reproduce table1|table2`): the sweep of the
-//! paper's settings (spec: method.md) at any scale of its budget, and the paper's table
-//! to set the measured one beside.
+//! The paper's studies as presets (`rone reproduce table1|table2|fig6|fig7|fig8`): the
+//! sweep of the paper's settings (spec: method.md) at any scale of its budget, and the
+//! paper's numbers to set the measured ones beside.
 //!
 //! - Table 1: the extended double pole, the five methods × F ∈ {0, 0.01, 0.02, 0.04,
 //!   0.1, 1}, NEE 20, NVE 500, 32·10⁶ episodes per run, 40 replications.
 //! - Table 2: the same with F = 1 and NEE ∈ {1, 10, 20, 50, 100, 200, 500, 1000}.
+//! - Figures 6, 7 and 8: one study, each method with its best combination (SSS F 0.1
+//!   NEE 20; CMA-ES F 0.04 NEE 20; xNES F 1 NEE 100; sNES F 1 NEE 100; NEAT F 0.02
+//!   NEE 20); Figure 6 is its box plot, 7 its best-so-far curves, 8 when each run's best
+//!   was found. The three names share one results folder, so the second runs nothing
+//!   new. The paper's means for these cells are in its Tables 1 and 2, and its text
+//!   states which pairs of methods differ (Mann-Whitney U, Bonferroni, p < 0.05).
 //!
 //! `--scale` multiplies the budget and nothing else; the controller is the paper's
 //! fully recurrent 3-10-1 network, each method with its reference defaults.
@@ -19,6 +25,8 @@ pub enum Study {
     Table1,
     /// Table 2: performance by method and NEE.
     Table2,
+    /// Figures 6, 7 and 8: each method with its best combination of F and NEE.
+    Figures,
 }
 
 /// The methods in the paper's row order: (label, `algorithm.name`).
@@ -33,95 +41,225 @@ const METHODS: [(&str, &str); 5] = [
 /// The paper's full budget per run, in episodes.
 pub const PAPER_BUDGET: f64 = 32e6;
 
-/// A table of the paper: rows by `algorithm.name`, columns by one experiment key.
+/// The settings every run of every study shares besides its budget.
+const COMMON: [&str; 1] = ["method.nve=500"];
+
+/// One measured cell the paper reports: its settings and the paper's mean performance.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PaperEntry {
+    /// The method's label.
+    pub method: &'static str,
+    /// The cell's label in reports: the method and [`PaperEntry::group`].
+    pub label: String,
+    /// The column's key and value, as in "F 0.1" (empty for a table of one column): the
+    /// cells of a group share a category of the box plot.
+    pub group: String,
+    /// The column's label.
+    pub column: &'static str,
+    /// The cell's settings, `section.key=value` as a sweep writes them.
+    pub settings: Vec<String>,
+    /// The paper's mean performance.
+    pub paper: f64,
+}
+
+/// A pair of methods the paper compares, and what it found.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PaperClaim {
+    /// One method's label.
+    pub a: &'static str,
+    /// The other's.
+    pub b: &'static str,
+    /// Whether the paper found them to differ (Bonferroni-corrected p < 0.05).
+    pub differ: bool,
+}
+
+/// A table of the paper: one row per method, one entry per column.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PaperTable {
     /// The study.
     pub study: Study,
-    /// The experiment key of the columns.
-    pub column_key: &'static str,
-    /// The column values, as the sweep writes them.
+    /// What the columns are.
+    pub column_title: &'static str,
+    /// The column labels.
     pub columns: Vec<&'static str>,
-    /// (row label, `algorithm.name`, the paper's mean performance per column).
-    pub rows: Vec<(&'static str, &'static str, Vec<f64>)>,
+    /// (method label, its entries by column).
+    pub rows: Vec<(&'static str, Vec<PaperEntry>)>,
+    /// The pairs of methods whose difference the paper states.
+    pub claims: Vec<PaperClaim>,
+}
+
+/// Table 1's frequencies and means (rows in the order of [`METHODS`]).
+const TABLE1: ([&str; 6], [[f64; 6]; 5]) = (
+    ["0.0", "0.01", "0.02", "0.04", "0.1", "1.0"],
+    [
+        [0.043, 0.269, 0.313, 0.332, 0.335, 0.151],
+        [0.364, 0.510, 0.549, 0.571, 0.570, 0.455],
+        [0.521, 0.536, 0.554, 0.555, 0.552, 0.567],
+        [0.325, 0.376, 0.388, 0.384, 0.442, 0.483],
+        [0.174, 0.191, 0.194, 0.174, 0.165, 0.166],
+    ],
+);
+
+/// Table 2's values of NEE and means.
+const TABLE2: ([&str; 8], [[f64; 8]; 5]) = (
+    ["1", "10", "20", "50", "100", "200", "500", "1000"],
+    [
+        [0.099, 0.213, 0.151, 0.123, 0.091, 0.085, 0.082, 0.088],
+        [0.125, 0.413, 0.455, 0.477, 0.483, 0.504, 0.441, 0.412],
+        [0.087, 0.508, 0.567, 0.605, 0.607, 0.600, 0.558, 0.517],
+        [0.139, 0.421, 0.483, 0.500, 0.507, 0.484, 0.475, 0.465],
+        [0.068, 0.153, 0.166, 0.150, 0.138, 0.120, 0.083, 0.064],
+    ],
+);
+
+/// Figure 6's best combinations, (F, NEE) per method, and where the paper's mean for
+/// each is: its Table 1 (NEE 20) or Table 2 (F = 1).
+const BEST: [(&str, &str); 5] = [
+    ("0.1", "20"),
+    ("0.04", "20"),
+    ("1.0", "100"),
+    ("1.0", "100"),
+    ("0.02", "20"),
+];
+
+/// Figure 6's findings (the paper's section 4.1): CMA-ES and xNES beat the other three
+/// and do not differ; sNES beats SSS and NEAT; SSS and NEAT do not differ.
+const FIGURE6_CLAIMS: [(&str, &str, bool); 10] = [
+    ("SSS", "CMA-ES", true),
+    ("SSS", "xNES", true),
+    ("SSS", "sNES", true),
+    ("SSS", "NEAT", false),
+    ("CMA-ES", "xNES", false),
+    ("CMA-ES", "sNES", true),
+    ("CMA-ES", "NEAT", true),
+    ("xNES", "sNES", true),
+    ("xNES", "NEAT", true),
+    ("sNES", "NEAT", true),
+];
+
+/// The settings of a cell: the method, F and NEE.
+fn cell(name: &str, frequency: &str, nee: &str) -> Vec<String> {
+    vec![
+        format!("algorithm.name={name:?}"),
+        format!("method.frequency={frequency}"),
+        format!("method.nee={nee}"),
+    ]
+}
+
+/// The paper's mean for method `m` at (F, NEE), from Table 1 or Table 2.
+fn paper_mean(m: usize, frequency: &str, nee: &str) -> Option<f64> {
+    let in_table1 = TABLE1.0.iter().position(|&f| f == frequency);
+    let in_table2 = TABLE2.0.iter().position(|&n| n == nee);
+    match (nee, frequency) {
+        ("20", _) if in_table1.is_some() => in_table1.map(|c| TABLE1.1[m][c]),
+        (_, "1.0") => in_table2.map(|c| TABLE2.1[m][c]),
+        _ => None,
+    }
 }
 
 impl Study {
-    /// Every study by name.
-    pub const ALL: [(&'static str, Study); 2] =
-        [("table1", Study::Table1), ("table2", Study::Table2)];
+    /// Every study by its names on the command line.
+    pub const ALL: [(&'static str, Study); 5] = [
+        ("table1", Study::Table1),
+        ("table2", Study::Table2),
+        ("fig6", Study::Figures),
+        ("fig7", Study::Figures),
+        ("fig8", Study::Figures),
+    ];
 
-    /// The paper's table (spec: method.md, Tables 1 and 2).
+    /// The paper's numbers for the study (spec: method.md).
     pub fn paper(self) -> PaperTable {
-        let (column_key, columns, values): (_, Vec<&str>, [&[f64]; 5]) = match self {
-            Study::Table1 => (
-                "method.frequency",
-                vec!["0.0", "0.01", "0.02", "0.04", "0.1", "1.0"],
-                [
-                    &[0.043, 0.269, 0.313, 0.332, 0.335, 0.151],
-                    &[0.364, 0.510, 0.549, 0.571, 0.570, 0.455],
-                    &[0.521, 0.536, 0.554, 0.555, 0.552, 0.567],
-                    &[0.325, 0.376, 0.388, 0.384, 0.442, 0.483],
-                    &[0.174, 0.191, 0.194, 0.174, 0.165, 0.166],
-                ],
-            ),
-            Study::Table2 => (
-                "method.nee",
-                vec!["1", "10", "20", "50", "100", "200", "500", "1000"],
-                [
-                    &[0.099, 0.213, 0.151, 0.123, 0.091, 0.085, 0.082, 0.088],
-                    &[0.125, 0.413, 0.455, 0.477, 0.483, 0.504, 0.441, 0.412],
-                    &[0.087, 0.508, 0.567, 0.605, 0.607, 0.600, 0.558, 0.517],
-                    &[0.139, 0.421, 0.483, 0.500, 0.507, 0.484, 0.475, 0.465],
-                    &[0.068, 0.153, 0.166, 0.150, 0.138, 0.120, 0.083, 0.064],
-                ],
+        let entries = |m: usize, name: &str| -> Vec<PaperEntry> {
+            let label = METHODS[m].0;
+            let entry = |column, frequency, nee| {
+                let group = match self {
+                    Study::Table1 => format!("F {frequency}"),
+                    Study::Table2 => format!("NEE {nee}"),
+                    Study::Figures => String::new(),
+                };
+                PaperEntry {
+                    method: label,
+                    label: format!("{label} {group}").trim_end().to_string(),
+                    group,
+                    column,
+                    settings: cell(name, frequency, nee),
+                    paper: paper_mean(m, frequency, nee).expect("the paper reports the cell"),
+                }
+            };
+            match self {
+                Study::Table1 => TABLE1.0.iter().map(|&f| entry(f, f, "20")).collect(),
+                Study::Table2 => TABLE2.0.iter().map(|&n| entry(n, "1.0", n)).collect(),
+                Study::Figures => vec![entry("best combination", BEST[m].0, BEST[m].1)],
+            }
+        };
+        let (column_title, columns, claims) = match self {
+            Study::Table1 => ("F (NEE 20)", TABLE1.0.to_vec(), Vec::new()),
+            Study::Table2 => ("NEE (F 1)", TABLE2.0.to_vec(), Vec::new()),
+            Study::Figures => (
+                "its best combination of F and NEE (Figure 6)",
+                vec!["best combination"],
+                FIGURE6_CLAIMS
+                    .iter()
+                    .map(|&(a, b, differ)| PaperClaim { a, b, differ })
+                    .collect(),
             ),
         };
         PaperTable {
             study: self,
-            column_key,
+            column_title,
+            columns,
             rows: METHODS
                 .iter()
-                .zip(values)
-                .map(|(&(label, name), row)| (label, name, row.to_vec()))
+                .enumerate()
+                .map(|(m, &(label, name))| (label, entries(m, name)))
                 .collect(),
-            columns,
+            claims,
         }
     }
 
     /// The sweep file of the study with the budget scaled by `scale` and `replications`
-    /// runs per cell.
+    /// runs per cell: every cell of the paper's table, row by row.
     pub fn sweep(self, scale: f64, replications: usize) -> String {
-        let paper = self.paper();
         let budget = (PAPER_BUDGET * scale).round() as u64;
-        let names: Vec<String> = METHODS.iter().map(|(_, n)| format!("{n:?}")).collect();
-        let fixed = match self {
-            Study::Table1 => "\"method.nee\" = 20\n",
-            Study::Table2 => "\"method.frequency\" = 1.0\n",
-        };
-        format!(
-            "# rone reproduce {study}: the paper's {label} at {scale} of its budget.\n\
-             replications = {replications}\nseed = 1\n\n[set]\n\"method.budget\" = {budget}\n\
-             \"method.nve\" = 500\n{fixed}\n[grid]\n\"algorithm.name\" = [{names}]\n\
-             \"{key}\" = [{columns}]\n",
+        let mut text = format!(
+            "# rone reproduce {study}: the paper's {title} at {scale} of its budget.\n\
+             replications = {replications}\nseed = 1\n\n[set]\n\"method.budget\" = {budget}\n",
             study = self.name(),
-            label = match self {
-                Study::Table1 => "Table 1",
-                Study::Table2 => "Table 2",
-            },
-            names = names.join(", "),
-            key = paper.column_key,
-            columns = paper.columns.join(", "),
-        )
+            title = self.title(),
+        );
+        let quoted = |setting: &str| {
+            let (key, value) = setting.split_once('=').expect("a setting is key=value");
+            format!("\"{key}\" = {value}\n")
+        };
+        COMMON.iter().for_each(|s| text.push_str(&quoted(s)));
+        for (_, entries) in self.paper().rows {
+            for entry in entries {
+                text.push_str("\n[[cells]]\n");
+                entry
+                    .settings
+                    .iter()
+                    .for_each(|s| text.push_str(&quoted(s)));
+            }
+        }
+        text
     }
 
-    /// The study's name on the command line.
+    /// The study's name: `table1`, `table2` or `figures`.
     pub fn name(self) -> &'static str {
-        Study::ALL
-            .iter()
-            .find(|(_, s)| *s == self)
-            .expect("every study is listed")
-            .0
+        match self {
+            Study::Table1 => "table1",
+            Study::Table2 => "table2",
+            Study::Figures => "figures",
+        }
+    }
+
+    /// What the study is in the paper.
+    pub fn title(self) -> &'static str {
+        match self {
+            Study::Table1 => "Table 1",
+            Study::Table2 => "Table 2",
+            Study::Figures => "Figures 6, 7 and 8",
+        }
     }
 }
 
@@ -159,18 +297,65 @@ mod tests {
             sweep
                 .runs
                 .iter()
-                .all(|(_, e)| e.frequency == 1.0 && e.budget == 320_000)
+                .all(|(_, e)| e.frequency == 1.0 && e.budget == 320_000 && e.nve == 500)
         );
         let nees: Vec<usize> = sweep.runs[..8].iter().map(|(_, e)| e.nee).collect();
         assert_eq!(nees, [1, 10, 20, 50, 100, 200, 500, 1000]);
-        for study in [Study::Table1, Study::Table2] {
+        // The figures: each method's best combination, in the paper's row order.
+        let sweep = Sweep::load(&Study::Figures.sweep(0.001, 2), Path::new("f.toml")).unwrap();
+        let cells: Vec<(String, f64, usize, u64)> = sweep
+            .runs
+            .iter()
+            .step_by(2)
+            .map(|(_, e)| {
+                let name = serde_json::to_value(&e.algorithm).unwrap()["name"].to_string();
+                (
+                    name.trim_matches('"').to_string(),
+                    e.frequency,
+                    e.nee,
+                    e.budget,
+                )
+            })
+            .collect();
+        let expected = [
+            ("sss", 0.1, 20),
+            ("cmaes", 0.04, 20),
+            ("xnes", 1.0, 100),
+            ("snes", 1.0, 100),
+            ("neat", 0.02, 20),
+        ];
+        for (got, want) in cells.iter().zip(expected) {
+            assert_eq!(
+                (got.0.as_str(), got.1, got.2, got.3),
+                (want.0, want.1, want.2, 32_000)
+            );
+        }
+        assert_eq!(cells.len(), 5);
+    }
+
+    #[test]
+    fn the_papers_numbers_are_where_the_paper_prints_them() {
+        for study in [Study::Table1, Study::Table2, Study::Figures] {
             let table = study.paper();
-            assert!(table.rows.iter().all(|r| r.2.len() == table.columns.len()));
+            assert_eq!(table.rows.len(), 5);
+            assert!(table.rows.iter().all(|r| r.1.len() == table.columns.len()));
         }
         let table = Study::Table2.paper();
         assert_eq!(table.rows[2].0, "xNES");
-        assert_eq!(table.rows[2].2[4], 0.607);
+        assert_eq!(table.rows[2].1[4].paper, 0.607);
+        // Figure 6's cells: SSS from Table 1 (F 0.1), xNES from Table 2 (NEE 100),
+        // NEAT from Table 1 (F 0.02).
+        let figures = Study::Figures.paper();
+        let means: Vec<f64> = figures.rows.iter().map(|r| r.1[0].paper).collect();
+        assert_eq!(means, [0.335, 0.571, 0.607, 0.507, 0.194]);
+        assert_eq!(figures.claims.len(), 10);
+        assert_eq!(figures.claims.iter().filter(|c| !c.differ).count(), 2);
         assert_eq!("table1".parse::<Study>(), Ok(Study::Table1));
-        assert!("table3".parse::<Study>().unwrap_err().contains("table2"));
+        assert_eq!("fig7".parse::<Study>(), Ok(Study::Figures));
+        let error = "table3".parse::<Study>().unwrap_err();
+        assert!(
+            error.contains("table2") && error.contains("fig8"),
+            "{error}"
+        );
     }
 }

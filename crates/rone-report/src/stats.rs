@@ -2,10 +2,14 @@
 //! interquartile range, and between cells two-sided Mann-Whitney U tests with
 //! Bonferroni's correction for the number of comparisons (Pagliuca & Nolfi, section 3).
 //!
-//! The U test is statrs's. Its p-value is exact when both samples have at most 8 values
-//! and no ties; otherwise it is the normal approximation with continuity correction and
-//! the tie correction of the variance (an exact p-value with one tiny and one large
-//! sample would cost far more and differ little).
+//! The p-value is exact when both samples have at most 8 values and no ties: twice the
+//! probability, counted over every arrangement of the two samples' ranks, of a U at least
+//! as large as the larger observed one. Otherwise it is statrs's normal approximation
+//! with continuity correction and the tie correction of the variance (an exact p-value
+//! with one tiny and one large sample would cost far more and differ little). statrs
+//! 0.19.1's exact p-value is not used: when the first sample is not the larger, it
+//! returns the probability of the complement (1.0 for two fully separated samples of 6,
+//! where the exact value is 2/924).
 
 use rone::aggregation::{Aggregation, mean};
 use serde::Serialize;
@@ -77,31 +81,66 @@ pub enum StatsError {
 
 /// Two-sided U and p of `a` against `b` (see the module docs for the method).
 pub fn mann_whitney(a: &[f64], b: &[f64]) -> (f64, f64) {
-    let mut all: Vec<f64> = a.iter().chain(b).copied().collect();
-    all.sort_by(f64::total_cmp);
-    let ties = all.windows(2).any(|w| w[0] == w[1]);
-    let method = if ties || a.len() > 8 || b.len() > 8 {
-        MannWhitneyUMethod::AsymptoticInclContinuityCorrection
-    } else {
-        MannWhitneyUMethod::Exact
-    };
-    let (_, p) = mannwhitneyu(a, b, method, Alternative::TwoSided)
-        .expect("non-empty samples without NaN, checked by the caller");
-    // statrs reports max(U_a, U_b) for a two-sided test; report U of a.
+    // U of a: the pairs (x from a, y from b) with x > y, ties counting ½.
     let greater = a.iter().flat_map(|x| b.iter().map(move |y| (x, y)));
-    let u = greater
+    let u: f64 = greater
         .map(|(x, y)| match x.partial_cmp(y) {
             Some(std::cmp::Ordering::Greater) => 1.0,
             Some(std::cmp::Ordering::Equal) => 0.5,
             _ => 0.0,
         })
         .sum();
+    let mut all: Vec<f64> = a.iter().chain(b).copied().collect();
+    all.sort_by(f64::total_cmp);
+    let ties = all.windows(2).any(|w| w[0] == w[1]);
+    let p = if ties || a.len() > 8 || b.len() > 8 {
+        let method = MannWhitneyUMethod::AsymptoticInclContinuityCorrection;
+        mannwhitneyu(a, b, method, Alternative::TwoSided)
+            .expect("non-empty samples without NaN, checked by the caller")
+            .1
+    } else {
+        let larger = u.max((a.len() * b.len()) as f64 - u) as usize;
+        (2.0 * exact_upper_tail(larger, a.len(), b.len())).min(1.0)
+    };
     (u, p)
 }
 
-/// Every pair of `groups` (name, values) compared, in order (0 with 1, 0 with 2, …),
-/// with Bonferroni's correction for the number of pairs and significance at `alpha`.
-pub fn pairwise(groups: &[(String, Vec<f64>)], alpha: f64) -> Result<Vec<Comparison>, StatsError> {
+/// P(U ≥ u) for samples of sizes m and n without ties under the null hypothesis: the
+/// share of the C(m + n, m) rank arrangements with U ≥ u, counted by the recurrence on
+/// the largest value, N(m, n, u) = N(m − 1, n, u − n) + N(m, n − 1, u) (it is from the
+/// first sample and beats all n of the second, or from the second).
+fn exact_upper_tail(u: usize, m: usize, n: usize) -> f64 {
+    // counts[i][j][v]: arrangements of i values of the first sample and j of the second
+    // with U = v.
+    let mut counts = vec![vec![Vec::<f64>::new(); n + 1]; m + 1];
+    for i in 0..=m {
+        for j in 0..=n {
+            counts[i][j] = if i == 0 || j == 0 {
+                vec![1.0]
+            } else {
+                let mut here = vec![0.0; i * j + 1];
+                for (v, c) in counts[i - 1][j].iter().enumerate() {
+                    here[v + j] += c;
+                }
+                for (v, c) in counts[i][j - 1].iter().enumerate() {
+                    here[v] += c;
+                }
+                here
+            };
+        }
+    }
+    let all = &counts[m][n];
+    all.iter().skip(u).sum::<f64>() / all.iter().sum::<f64>()
+}
+
+/// The pairs (i < j) of `groups` (name, values) for which `compared(i, j)` holds, in
+/// order (0 with 1, 0 with 2, …), with Bonferroni's correction for the number of pairs
+/// compared and significance at `alpha`.
+pub fn pairwise(
+    groups: &[(String, Vec<f64>)],
+    compared: impl Fn(usize, usize) -> bool,
+    alpha: f64,
+) -> Result<Vec<Comparison>, StatsError> {
     for (name, values) in groups {
         if values.is_empty() {
             return Err(StatsError::Empty(name.clone()));
@@ -110,23 +149,26 @@ pub fn pairwise(groups: &[(String, Vec<f64>)], alpha: f64) -> Result<Vec<Compari
             return Err(StatsError::NotANumber(name.clone()));
         }
     }
-    let pairs = groups.len() * groups.len().saturating_sub(1) / 2;
-    let mut comparisons = Vec::with_capacity(pairs);
-    for (i, (a, xs)) in groups.iter().enumerate() {
-        for (b, ys) in &groups[i + 1..] {
+    let pairs: Vec<(usize, usize)> = (0..groups.len())
+        .flat_map(|i| (i + 1..groups.len()).map(move |j| (i, j)))
+        .filter(|&(i, j)| compared(i, j))
+        .collect();
+    Ok(pairs
+        .iter()
+        .map(|&(i, j)| {
+            let ((a, xs), (b, ys)) = (&groups[i], &groups[j]);
             let (u, p) = mann_whitney(xs, ys);
-            let p_bonferroni = (p * pairs as f64).min(1.0);
-            comparisons.push(Comparison {
+            let p_bonferroni = (p * pairs.len() as f64).min(1.0);
+            Comparison {
                 a: a.clone(),
                 b: b.clone(),
                 u,
                 p,
                 p_bonferroni,
                 significant: p_bonferroni < alpha,
-            });
-        }
-    }
-    Ok(comparisons)
+            }
+        })
+        .collect())
 }
 
 #[cfg(test)]
@@ -159,6 +201,21 @@ mod tests {
         let (u_ba, p_ba) = mann_whitney(&b, &a);
         assert_eq!(u_ba, 90.0);
         close(p_ba, p, 1e-15);
+        // Exact with equal sizes (where statrs 0.19.1 errs): two fully separated samples
+        // of 6 are 2 of the C(12, 6) = 924 arrangements, either way round; of 5 and 5,
+        // 2 of 252. With one value of the first above one of the second (U = 1), the
+        // arrangements with U ≤ 1 or U ≥ 24 are 4: p = 4/252.
+        let (low, high) = (
+            [1.0, 2.0, 3.0, 4.0, 5.0, 6.0],
+            [7.0, 8.0, 9.0, 10.0, 11.0, 12.0],
+        );
+        assert_eq!(mann_whitney(&low, &high), (0.0, 2.0 / 924.0));
+        assert_eq!(mann_whitney(&high, &low), (36.0, 2.0 / 924.0));
+        assert_eq!(mann_whitney(&high[..5], &low[..5]).0, 25.0);
+        close(mann_whitney(&high[..5], &low[..5]).1, 2.0 / 252.0, 1e-15);
+        let (u, p) = mann_whitney(&[1.0, 2.0, 3.0, 4.0, 5.5], &[5.0, 6.0, 7.0, 8.0, 9.0]);
+        assert_eq!(u, 1.0);
+        close(p, 4.0 / 252.0, 1e-15);
     }
 
     #[test]
@@ -171,7 +228,7 @@ mod tests {
             ("b".into(), b.clone()),
             ("c".into(), c),
         ];
-        let comparisons = pairwise(&groups, 0.05).unwrap();
+        let comparisons = pairwise(&groups, |_, _| true, 0.05).unwrap();
         assert_eq!(comparisons.len(), 3);
         let (_, p) = mann_whitney(&a, &b);
         assert_eq!(
@@ -186,12 +243,21 @@ mod tests {
             !ac.significant && ac.p_bonferroni <= 1.0 && ac.p > 0.5,
             "{ac:?}"
         );
+        // Only the pairs with the first group: two comparisons, p doubled.
+        let with_a = pairwise(&groups, |i, _| i == 0, 0.05).unwrap();
+        assert_eq!(with_a.len(), 2);
+        assert_eq!(with_a[1].b, "c");
+        close(with_a[0].p_bonferroni, 2.0 * p, 1e-15);
         assert_eq!(
-            pairwise(&[("x".into(), vec![]), ("y".into(), vec![1.0])], 0.05),
+            pairwise(
+                &[("x".into(), vec![]), ("y".into(), vec![1.0])],
+                |_, _| true,
+                0.05
+            ),
             Err(StatsError::Empty("x".into()))
         );
         assert_eq!(
-            pairwise(&[("x".into(), vec![f64::NAN])], 0.05),
+            pairwise(&[("x".into(), vec![f64::NAN])], |_, _| true, 0.05),
             Err(StatsError::NotANumber("x".into()))
         );
     }

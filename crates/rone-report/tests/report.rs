@@ -34,7 +34,7 @@ fn the_report_tables_the_finished_runs_and_names_the_others() {
     let text = std::fs::read_to_string(&cut).unwrap();
     std::fs::write(&cut, &text[..text.len() / 3]).unwrap();
 
-    let report = Report::of(dir.path()).unwrap();
+    let report = Report::of(dir.path(), None).unwrap();
     assert_eq!(report.rows.len(), 3);
     assert_eq!(report.rows[1].missing, ["c001-r02"]);
     let xnes: Vec<f64> = (0..3)
@@ -78,25 +78,37 @@ fn the_report_tables_the_finished_runs_and_names_the_others() {
         png.len()
     );
 
+    // Comparisons across the one key that varies are every pair; across a key no two
+    // cells differ in alone, refused with the keys there are.
+    let across = Report::of(dir.path(), Some("algorithm.name")).unwrap();
+    assert_eq!(across.comparisons, report.comparisons);
+    let e = Report::of(dir.path(), Some("method.nee"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("--compare method.nee") && e.contains("the cells set: algorithm.name"),
+        "{e}"
+    );
+
     // A folder that is not a sweep's is refused.
     let empty = tempfile::tempdir().unwrap();
-    let e = Report::of(empty.path()).unwrap_err().to_string();
+    let e = Report::of(empty.path(), None).unwrap_err().to_string();
     assert!(e.contains("sweep.json"), "{e}");
 }
 
 #[test]
 fn a_study_folder_is_reported_beside_the_paper() {
     let dir = tempfile::tempdir().unwrap();
-    let text = SWEEP
-        .replace("replications = 3", "replications = 1")
-        .replace(
-            "\"algorithm.name\" = [\"xnes\", \"snes\", \"cmaes\"]",
-            "\"algorithm.name\" = [\"xnes\"]\n\"method.frequency\" = [0.0]",
-        );
-    let sweep = Sweep::load(&text, Path::new("study.toml")).unwrap();
+    let text = "replications = 1\n[set]\n\"method.budget\" = 3000\n\"method.nve\" = 20\n\
+                \"method.test_episodes\" = 10\n\"controller.hidden\" = 3\n\
+                [[cells]]\n\"algorithm.name\" = \"xnes\"\n\"method.frequency\" = 0.0\n\
+                \"method.nee\" = 20\n\
+                [[cells]]\n\"algorithm.name\" = \"xnes\"\n\"method.frequency\" = 0.1\n\
+                \"method.nee\" = 5\n";
+    let sweep = Sweep::load(text, Path::new("study.toml")).unwrap();
     sweep.run(dir.path(), 1).unwrap();
     std::fs::write(dir.path().join("study.json"), r#"{"study": "table1"}"#).unwrap();
-    let report = Report::of(dir.path()).unwrap();
+    let report = Report::of(dir.path(), None).unwrap();
     let paper = report.paper.as_ref().unwrap();
     assert_eq!(paper.cells.len(), 5 * 6);
     let measured: Vec<_> = paper
@@ -111,9 +123,54 @@ fn a_study_folder_is_reported_beside_the_paper() {
         measured[0].measured.as_ref().unwrap().mean,
         best_performance(dir.path(), "c000-r00")
     );
+    // The paper's cell is named as the paper names it; the other by its settings.
+    assert_eq!(report.rows[0].label, "xNES F 0.0");
+    assert!(report.rows[1].label.contains("method.nee=5"));
+    assert_eq!(report.comparisons[0].a, "xNES F 0.0");
     let md = report.markdown();
     assert!(
-        md.contains("Beside the paper (table1)") && md.contains("– / 0.043"),
+        md.contains("Beside the paper (Table 1)") && md.contains("– / 0.043"),
         "{md}"
     );
+    assert!(md.contains("| 0 (xNES F 0.0) |"), "{md}");
+}
+
+/// The study of the paper's Figures 6–8 at a tiny budget: every method's best
+/// combination, the paper's stated differences checked, the figures named as the paper
+/// names the methods.
+#[test]
+fn the_figures_study_checks_the_papers_findings() {
+    use rone_report::reproduce::Study;
+    let dir = tempfile::tempdir().unwrap();
+    let text = Study::Figures.sweep(0.0003, 2).replace(
+        "\"method.nve\" = 500",
+        "\"method.nve\" = 50\n\"method.test_episodes\" = 10",
+    );
+    let sweep = Sweep::load(&text, Path::new("figures.toml")).unwrap();
+    assert_eq!(sweep.runs.len(), 10);
+    sweep.run(dir.path(), 2).unwrap();
+    std::fs::write(dir.path().join("study.json"), r#"{"study": "figures"}"#).unwrap();
+    let report = Report::of(dir.path(), None).unwrap();
+    let labels: Vec<&str> = report.rows.iter().map(|r| r.label.as_str()).collect();
+    assert_eq!(labels, ["SSS", "CMA-ES", "xNES", "sNES", "NEAT"]);
+    let paper = report.paper.as_ref().unwrap();
+    assert_eq!(paper.claims.len(), 10);
+    for claim in &paper.claims {
+        let c = claim.measured.as_ref().expect("every pair is compared");
+        assert!([c.a.as_str(), c.b.as_str()].contains(&claim.a), "{c:?}");
+        assert!([c.a.as_str(), c.b.as_str()].contains(&claim.b), "{c:?}");
+    }
+    let md = report.markdown();
+    assert!(
+        md.contains("The paper's findings (Figures 6, 7 and 8)"),
+        "{md}"
+    );
+    assert!(md.contains("| CMA-ES | xNES | do not differ |"), "{md}");
+    report.write(dir.path()).unwrap();
+    for figure in ["performance", "best-so-far", "best-found"] {
+        let svg = std::fs::read_to_string(dir.path().join(format!("{figure}.svg"))).unwrap();
+        for label in ["SSS", "CMA-ES", "NEAT"] {
+            assert!(svg.contains(label), "{label} missing from {figure}.svg");
+        }
+    }
 }

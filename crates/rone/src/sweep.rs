@@ -17,8 +17,21 @@
 //! "method.frequency" = [0.0, 0.1, 1.0]
 //! ```
 //!
-//! Cells are numbered in the order of the grid's combinations (keys sorted by name, the
-//! last varying fastest); run `c<cell>-r<replication>` of the output folder is cell c's
+//! Cells that are not a grid's combinations are listed one by one instead, each a table
+//! of settings (with a `[grid]` as well, every listed cell is crossed with the grid):
+//!
+//! ```toml
+//! [[cells]]
+//! "algorithm.name" = "sss"
+//! "method.frequency" = 0.1
+//!
+//! [[cells]]
+//! "algorithm.name" = "xnes"
+//! "method.nee" = 100
+//! ```
+//!
+//! Cells are numbered in the order of the listed cells, then of the grid's combinations
+//! (keys sorted by name, the last varying fastest); run `c<cell>-r<replication>` of the output folder is cell c's
 //! replication r, with seed `seed + r` in every cell (so cells compare on the same
 //! seeds), and one evaluation thread (the runs themselves go in parallel). The folder's
 //! `sweep.json` holds the base experiment, the common settings and every run with its
@@ -85,6 +98,7 @@ struct SweepFile {
     replications: Option<i64>,
     seed: Option<u64>,
     set: Option<toml::Table>,
+    cells: Option<Vec<toml::Table>>,
     grid: Option<toml::Table>,
 }
 
@@ -174,7 +188,7 @@ impl Sweep {
                     .next()
                     .unwrap_or("not a valid sweep file")
                     .to_string()
-                    + " (keys: experiment, replications, seed, [set], [grid])",
+                    + " (keys: experiment, replications, seed, [set], [[cells]], [grid])",
             )
         })?;
         let (base, base_origin) = match &file.experiment {
@@ -205,8 +219,50 @@ impl Sweep {
             .flatten()
             .map(|(k, v)| setting(k, v))
             .collect();
-        // The cells: every combination of the grid's values.
-        let mut cells: Vec<Vec<String>> = vec![Vec::new()];
+        // A key given twice would leave one of its values unused.
+        let given = |table: &Option<toml::Table>, key: &str| {
+            table.as_ref().is_some_and(|t| t.contains_key(key))
+        };
+        for key in file.grid.iter().flat_map(|g| g.keys()) {
+            if given(&file.set, key) {
+                return Err(invalid(format!(
+                    "\"{key}\" is in [set] and in [grid]: give it in one place"
+                )));
+            }
+        }
+        for key in file.cells.iter().flatten().flat_map(|c| c.keys()) {
+            for (table, name) in [(&file.set, "[set]"), (&file.grid, "[grid]")] {
+                if given(table, key) {
+                    return Err(invalid(format!(
+                        "\"{key}\" is in [[cells]] and in {name}: give it in one place"
+                    )));
+                }
+            }
+        }
+        // The cells: each listed cell (or the base alone) × every combination of the
+        // grid's values.
+        let mut cells: Vec<Vec<String>> = match &file.cells {
+            None => vec![Vec::new()],
+            Some(listed) if listed.is_empty() => {
+                return Err(invalid(
+                    "cells = [] lists no cell: give each [[cells]] table its settings, or \
+                     leave cells out"
+                        .into(),
+                ));
+            }
+            Some(listed) => {
+                if let Some(c) = listed.iter().position(|cell| cell.is_empty()) {
+                    return Err(invalid(format!(
+                        "[[cells]] number {} has no settings",
+                        c + 1
+                    )));
+                }
+                listed
+                    .iter()
+                    .map(|cell| cell.iter().map(|(k, v)| setting(k, v)).collect())
+                    .collect()
+            }
+        };
         if let Some(grid) = &file.grid {
             if grid.is_empty() {
                 return Err(invalid(
@@ -265,13 +321,13 @@ impl Sweep {
         })
     }
 
-    /// Runs every run not finished in `out`, `jobs` at a time.
-    pub fn run(&self, out: &Path, jobs: usize) -> Result<SweepReport, SweepError> {
-        let io = |path: &Path| {
-            let path = path.to_path_buf();
-            move |source| SweepError::Io { path, source }
-        };
-        std::fs::create_dir_all(out).map_err(io(out))?;
+    /// Makes `out` this sweep's folder: creates it with the sweep's `sweep.json`, or
+    /// checks that the `sweep.json` it holds is this sweep's.
+    pub fn prepare(&self, out: &Path) -> Result<(), SweepError> {
+        std::fs::create_dir_all(out).map_err(|source| SweepError::Io {
+            path: out.to_path_buf(),
+            source,
+        })?;
         let manifest = Manifest {
             format: FORMAT.into(),
             base: self.base.clone(),
@@ -288,7 +344,10 @@ impl Sweep {
             }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 let text = serde_json::to_string_pretty(&manifest).expect("a manifest serialises");
-                std::fs::write(&manifest_path, text).map_err(io(&manifest_path))?;
+                std::fs::write(&manifest_path, text).map_err(|source| SweepError::Io {
+                    path: manifest_path.clone(),
+                    source,
+                })?;
             }
             Err(source) => {
                 return Err(SweepError::Io {
@@ -297,6 +356,12 @@ impl Sweep {
                 });
             }
         }
+        Ok(())
+    }
+
+    /// Runs every run not finished in `out` (see [`Sweep::prepare`]), `jobs` at a time.
+    pub fn run(&self, out: &Path, jobs: usize) -> Result<SweepReport, SweepError> {
+        self.prepare(out)?;
         let mut todo = Vec::new();
         let (mut skipped, mut redone) = (0, 0);
         for (sweep_run, experiment) in &self.runs {

@@ -88,6 +88,55 @@ fn a_sweep_expands_its_grid_and_resumes_to_the_same_results() {
 }
 
 #[test]
+fn listed_cells_are_crossed_with_the_grid_in_order() {
+    let sweep = load(
+        "[[cells]]\n\"algorithm.name\" = \"sss\"\n\"method.frequency\" = 0.1\n\n\
+         [[cells]]\n\"algorithm.name\" = \"xnes\"\n\"method.nee\" = 100\n\n\
+         [grid]\n\"method.nve\" = [10, 20]\n",
+    )
+    .unwrap();
+    let cells: Vec<(usize, Vec<String>)> = sweep
+        .runs
+        .iter()
+        .map(|(r, _)| (r.cell, r.settings.clone()))
+        .collect();
+    let settings = |s: &[&str]| s.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    assert_eq!(
+        cells,
+        [
+            (
+                0,
+                settings(&[
+                    "algorithm.name=\"sss\"",
+                    "method.frequency=0.1",
+                    "method.nve=10"
+                ])
+            ),
+            (
+                1,
+                settings(&[
+                    "algorithm.name=\"sss\"",
+                    "method.frequency=0.1",
+                    "method.nve=20"
+                ])
+            ),
+            (
+                2,
+                settings(&["algorithm.name=\"xnes\"", "method.nee=100", "method.nve=10"])
+            ),
+            (
+                3,
+                settings(&["algorithm.name=\"xnes\"", "method.nee=100", "method.nve=20"])
+            ),
+        ]
+    );
+    let (_, sss) = &sweep.runs[0];
+    assert_eq!((sss.frequency, sss.nve), (0.1, 10));
+    let (_, xnes) = &sweep.runs[3];
+    assert_eq!((xnes.nee, xnes.nve), (100, 20));
+}
+
+#[test]
 fn bad_sweep_files_are_refused_with_the_reason() {
     let message = |text: &str| load(text).unwrap_err().to_string();
     let e = message("[grid]\n\"method.nees\" = [1, 2]\n");
@@ -101,6 +150,16 @@ fn bad_sweep_files_are_refused_with_the_reason() {
     assert!(e.contains("grid.\"method.nee\" has no values"), "{e}");
     let e = message("[grid]\n\"method.nee\" = 3\n");
     assert!(e.contains("must be a list"), "{e}");
+    let e = message("cells = []\n");
+    assert!(e.contains("lists no cell"), "{e}");
+    let e = message("[[cells]]\n\"method.nee\" = 2\n[[cells]]\n");
+    assert!(e.contains("[[cells]] number 2 has no settings"), "{e}");
+    let e = message("[[cells]]\n\"method.nee\" = 2\n[grid]\n\"method.nee\" = [1]\n");
+    assert!(e.contains("in [[cells]] and in [grid]"), "{e}");
+    let e = message("[set]\n\"method.nee\" = 2\n[grid]\n\"method.nee\" = [1]\n");
+    assert!(e.contains("in [set] and in [grid]"), "{e}");
+    let e = message("[[cells]]\n\"method.neee\" = 2\n");
+    assert!(e.contains("neee"), "{e}");
     let e = message("replicas = 3\n");
     assert!(e.contains("replicas") && e.contains("replications"), "{e}");
     let e = message("replications = 0\n");
