@@ -139,11 +139,15 @@ pub struct ClaimCheck {
     pub a: &'static str,
     /// The other.
     pub b: &'static str,
-    /// Whether the paper found them to differ.
-    pub paper_differ: bool,
+    /// The method the paper found better, or none if it found no difference.
+    pub paper_better: Option<&'static str>,
     /// The measured comparison (none if either cell has no finished run or the pair was
     /// not compared).
     pub measured: Option<Comparison>,
+    /// The method measured better: significant, with the higher median.
+    pub measured_better: Option<String>,
+    /// Whether the measured finding is the paper's (none if not compared).
+    pub agrees: Option<bool>,
 }
 
 /// A study's measured table in the paper's layout.
@@ -196,19 +200,39 @@ impl BesideThePaper {
                 });
             }
         }
+        let median = |name: &str| {
+            rows.iter()
+                .find(|r| r.label == name)
+                .and_then(|r| r.performance.as_ref())
+                .map(|p| p.median)
+        };
         let claims = table
             .claims
             .iter()
-            .map(|claim| ClaimCheck {
-                a: claim.a,
-                b: claim.b,
-                paper_differ: claim.differ,
-                measured: comparisons
+            .map(|claim| {
+                let measured = comparisons
                     .iter()
                     .find(|c| {
                         (c.a == claim.a && c.b == claim.b) || (c.a == claim.b && c.b == claim.a)
                     })
-                    .cloned(),
+                    .cloned();
+                let measured_better = measured.as_ref().filter(|c| c.significant).map(|c| {
+                    if median(&c.a) >= median(&c.b) {
+                        c.a.clone()
+                    } else {
+                        c.b.clone()
+                    }
+                });
+                ClaimCheck {
+                    a: claim.a,
+                    b: claim.b,
+                    paper_better: claim.better,
+                    agrees: measured
+                        .is_some()
+                        .then(|| measured_better.as_deref() == claim.better),
+                    measured,
+                    measured_better,
+                }
             })
             .collect();
         BesideThePaper {
@@ -491,46 +515,30 @@ impl Report {
                 md,
                 "\n## The paper's findings ({})\n\nThe pairs whose difference the paper \
                  states (Mann-Whitney U, Bonferroni, p < 0.05), and what the measured runs \
-                 show.\n\n| a | b | the paper | corrected p | measured | higher median | agrees |\n\
-                 |---|---|---|---|---|---|---|",
+                 show (the better of a pair: significant, with the higher median).\n\n\
+                 | a | b | the paper | corrected p | measured | agrees |\n|---|---|---|---|---|---|",
                 paper.study.title()
             );
-            let verdict = |differ: bool| if differ { "differ" } else { "do not differ" };
+            let finding = |better: Option<&str>| match better {
+                Some(method) => format!("{method} better"),
+                None => "no difference".to_string(),
+            };
             for claim in &paper.claims {
-                let measured = match &claim.measured {
-                    Some(c) => {
-                        let median = |name: &str| {
-                            self.rows
-                                .iter()
-                                .find(|r| r.label == name)
-                                .and_then(|r| r.performance.as_ref())
-                                .map(|p| p.median)
-                        };
-                        let higher = if median(&c.a) >= median(&c.b) {
-                            &c.a
-                        } else {
-                            &c.b
-                        };
-                        format!(
-                            "{:.4} | {} | {} | {}",
-                            c.p_bonferroni,
-                            verdict(c.significant),
-                            higher,
-                            if c.significant == claim.paper_differ {
-                                "yes"
-                            } else {
-                                "no"
-                            }
-                        )
-                    }
-                    None => "– | not compared | – | –".into(),
+                let measured = match (&claim.measured, claim.agrees) {
+                    (Some(c), Some(agrees)) => format!(
+                        "{:.4} | {} | {}",
+                        c.p_bonferroni,
+                        finding(claim.measured_better.as_deref()),
+                        if agrees { "yes" } else { "no" }
+                    ),
+                    _ => "– | not compared | –".into(),
                 };
                 let _ = writeln!(
                     md,
                     "| {} | {} | {} | {} |",
                     claim.a,
                     claim.b,
-                    verdict(claim.paper_differ),
+                    finding(claim.paper_better),
                     measured
                 );
             }

@@ -69,8 +69,9 @@ pub struct PaperClaim {
     pub a: &'static str,
     /// The other's.
     pub b: &'static str,
-    /// Whether the paper found them to differ (Bonferroni-corrected p < 0.05).
-    pub differ: bool,
+    /// The method the paper found better (Bonferroni-corrected p < 0.05), or none if it
+    /// found no difference.
+    pub better: Option<&'static str>,
 }
 
 /// A table of the paper: one row per method, one entry per column.
@@ -124,17 +125,18 @@ const BEST: [(&str, &str); 5] = [
 
 /// Figure 6's findings (the paper's section 4.1): CMA-ES and xNES beat the other three
 /// and do not differ; sNES beats SSS and NEAT; SSS and NEAT do not differ.
-const FIGURE6_CLAIMS: [(&str, &str, bool); 10] = [
-    ("SSS", "CMA-ES", true),
-    ("SSS", "xNES", true),
-    ("SSS", "sNES", true),
-    ("SSS", "NEAT", false),
-    ("CMA-ES", "xNES", false),
-    ("CMA-ES", "sNES", true),
-    ("CMA-ES", "NEAT", true),
-    ("xNES", "sNES", true),
-    ("xNES", "NEAT", true),
-    ("sNES", "NEAT", true),
+/// Each (a, b, the better of the two or none).
+const FIGURE6_CLAIMS: [(&str, &str, Option<&str>); 10] = [
+    ("SSS", "CMA-ES", Some("CMA-ES")),
+    ("SSS", "xNES", Some("xNES")),
+    ("SSS", "sNES", Some("sNES")),
+    ("SSS", "NEAT", None),
+    ("CMA-ES", "xNES", None),
+    ("CMA-ES", "sNES", Some("CMA-ES")),
+    ("CMA-ES", "NEAT", Some("CMA-ES")),
+    ("xNES", "sNES", Some("xNES")),
+    ("xNES", "NEAT", Some("xNES")),
+    ("sNES", "NEAT", Some("sNES")),
 ];
 
 /// The settings of a cell: the method, F and NEE.
@@ -200,7 +202,7 @@ impl Study {
                 vec!["best combination"],
                 FIGURE6_CLAIMS
                     .iter()
-                    .map(|&(a, b, differ)| PaperClaim { a, b, differ })
+                    .map(|&(a, b, better)| PaperClaim { a, b, better })
                     .collect(),
             ),
         };
@@ -349,7 +351,10 @@ mod tests {
         let means: Vec<f64> = figures.rows.iter().map(|r| r.1[0].paper).collect();
         assert_eq!(means, [0.335, 0.571, 0.607, 0.507, 0.194]);
         assert_eq!(figures.claims.len(), 10);
-        assert_eq!(figures.claims.iter().filter(|c| !c.differ).count(), 2);
+        assert_eq!(
+            figures.claims.iter().filter(|c| c.better.is_none()).count(),
+            2
+        );
         assert_eq!("table1".parse::<Study>(), Ok(Study::Table1));
         assert_eq!("fig7".parse::<Study>(), Ok(Study::Figures));
         let error = "table3".parse::<Study>().unwrap_err();

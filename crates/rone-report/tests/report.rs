@@ -165,7 +165,8 @@ fn the_figures_study_checks_the_papers_findings() {
         md.contains("The paper's findings (Figures 6, 7 and 8)"),
         "{md}"
     );
-    assert!(md.contains("| CMA-ES | xNES | do not differ |"), "{md}");
+    assert!(md.contains("| CMA-ES | xNES | no difference |"), "{md}");
+    assert!(md.contains("| SSS | CMA-ES | CMA-ES better |"), "{md}");
     report.write(dir.path()).unwrap();
     for figure in ["performance", "best-so-far", "best-found"] {
         let svg = std::fs::read_to_string(dir.path().join(format!("{figure}.svg"))).unwrap();
