@@ -312,12 +312,13 @@ fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Resu
             .sample(Sampling::Uniform, &mut stream(seed, "eval", 0), episodes);
     let evaluator =
         Evaluator::new(threads_or_cores(threads)).context("cannot start the evaluation threads")?;
+    problem.check()?;
     let returns = evaluator.evaluate(
         problem.as_ref(),
         &controller.body.encoding(),
         &[controller.body.genotype()],
         &conditions,
-    );
+    )?;
     let scores = ScoreSummary::of(returns.row(0));
     let report = serde_json::json!({
         "controller": path.display().to_string(),

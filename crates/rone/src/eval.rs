@@ -7,7 +7,7 @@
 //! so the result is bit-identical for any number of threads.
 
 use crate::aggregation::Aggregation;
-use crate::problems::Problem;
+use crate::problems::{Candidate, EpisodeError, Problem};
 use crate::search::{Encoding, Genotype};
 use crate::variation::Conditions;
 use rayon::prelude::*;
@@ -69,32 +69,32 @@ impl Evaluator {
     }
 
     /// Scores every genome of `population` (controllers by `encoding`) on every
-    /// condition.
+    /// condition, or says why an episode could not be run.
     pub fn evaluate(
         &self,
         problem: &dyn Problem,
         encoding: &Encoding,
         population: &[Genotype],
         conditions: &[Conditions],
-    ) -> Returns {
+    ) -> Result<Returns, EpisodeError> {
         let columns = conditions.len();
         let mut scores = vec![0.0; population.len() * columns];
         if columns == 0 {
-            return Returns { columns, scores };
+            return Ok(Returns { columns, scores });
         }
         let run_block = |genome: usize, block: usize, out: &mut [f64]| {
             let start = block * BLOCK;
-            let mut controller = encoding.controller(&population[genome]);
-            for (score, condition) in out.iter_mut().zip(&conditions[start..]) {
-                controller.reset();
-                *score = problem.episode(controller.as_mut(), condition);
-            }
+            let candidate = Candidate {
+                encoding,
+                genotype: &population[genome],
+            };
+            problem.score(candidate, &conditions[start..start + out.len()], out)
         };
         match &self.pool {
             None => {
                 for (genome, row) in scores.chunks_mut(columns).enumerate() {
                     for (block, out) in row.chunks_mut(BLOCK).enumerate() {
-                        run_block(genome, block, out);
+                        run_block(genome, block, out)?;
                     }
                 }
             }
@@ -102,13 +102,13 @@ impl Evaluator {
                 scores
                     .par_chunks_mut(columns)
                     .enumerate()
-                    .for_each(|(genome, row)| {
+                    .try_for_each(|(genome, row)| {
                         row.par_chunks_mut(BLOCK)
                             .enumerate()
-                            .for_each(|(block, out)| run_block(genome, block, out));
-                    });
-            }),
+                            .try_for_each(|(block, out)| run_block(genome, block, out))
+                    })
+            })?,
         }
-        Returns { columns, scores }
+        Ok(Returns { columns, scores })
     }
 }

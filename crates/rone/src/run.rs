@@ -22,7 +22,7 @@ use crate::config::{Experiment, PostEvaluation};
 use crate::controller::{ControllerBody, ControllerFile, FORMAT};
 use crate::eval::Evaluator;
 use crate::optim::shaping::ranking;
-use crate::problems::Problem;
+use crate::problems::{EpisodeError, Problem};
 use crate::schedule::{Budget, Schedule};
 use crate::search::Genotype;
 use crate::seed::stream;
@@ -47,6 +47,9 @@ pub enum RunError {
         "{0}: the run folder already exists (choose another --out, or --force to overwrite it)"
     )]
     Exists(PathBuf),
+    /// An episode could not be run.
+    #[error(transparent)]
+    Episode(#[from] EpisodeError),
     /// The thread pool could not be built.
     #[error("cannot start {threads} evaluation threads: {message}")]
     Threads {
@@ -201,6 +204,7 @@ pub fn run_on(
     observer: &mut dyn Observer,
 ) -> Result<Summary, RunError> {
     let started = Instant::now();
+    problem.check()?;
     let encoding = &experiment.encoding;
     let mut search = experiment.search();
     let evaluator = Evaluator::new(experiment.threads).map_err(|e| RunError::Threads {
@@ -275,7 +279,7 @@ pub fn run_on(
             epoch = schedule.epoch(generation);
             matrix = schedule.evaluation_matrix(generation);
         }
-        let returns = evaluator.evaluate(problem, encoding, &candidates, &matrix);
+        let returns = evaluator.evaluate(problem, encoding, &candidates, &matrix)?;
         budget.charge(returns.episodes());
         let fitness = returns.aggregate(experiment.aggregation);
         let champion = ranking(&fitness)[0];
@@ -289,7 +293,7 @@ pub fn run_on(
                 encoding,
                 &candidates[champion..=champion],
                 &post_matrix,
-            );
+            )?;
             budget.charge(post.episodes());
             let performance = experiment.aggregation.of(post.row(0));
             keep_if_better(
@@ -333,7 +337,7 @@ pub fn run_on(
         generation += 1;
     }
     if let Some((g, candidates, fitness)) = last_generation {
-        let post = evaluator.evaluate(problem, encoding, &candidates, &post_matrix);
+        let post = evaluator.evaluate(problem, encoding, &candidates, &post_matrix)?;
         budget.charge(post.episodes());
         let performance = post.aggregate(experiment.aggregation);
         let chosen = ranking(&performance)[0];
@@ -349,16 +353,18 @@ pub fn run_on(
 
     let (best, best_genotype) =
         best.expect("validation guarantees that the first generation fits in the budget");
-    let test = (experiment.test_episodes > 0).then(|| {
+    let test = if experiment.test_episodes > 0 {
         let matrix = schedule.test_matrix(experiment.test_episodes);
         let scores = evaluator.evaluate(
             problem,
             encoding,
             std::slice::from_ref(&best_genotype),
             &matrix,
-        );
-        ScoreSummary::of(scores.row(0))
-    });
+        )?;
+        Some(ScoreSummary::of(scores.row(0)))
+    } else {
+        None
+    };
     let summary = Summary {
         format: "rone-summary/1",
         generations: generation,

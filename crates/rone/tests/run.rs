@@ -3,9 +3,8 @@
 
 use rone::config::Experiment;
 use rone::eval::Evaluator;
-use rone::net::Controller;
-use rone::problems::Problem;
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
+use rone::problems::{Candidate, EpisodeError, Problem};
 use rone::run::{run, run_on};
 use rone::search::Genotype;
 use rone::variation::{Conditions, VariationSpace};
@@ -29,17 +28,20 @@ impl Problem for Recorder {
     fn action_size(&self) -> usize {
         self.inner.action_size()
     }
-    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64 {
-        let signature = [[0.1, -0.2, 0.3], [-0.4, 0.5, 0.2], [0.3, 0.3, -0.1]]
+    fn score(
+        &self,
+        candidate: Candidate<'_>,
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) -> Result<(), EpisodeError> {
+        let mut controller = candidate.controller();
+        let signature: Vec<f64> = [[0.1, -0.2, 0.3], [-0.4, 0.5, 0.2], [0.3, 0.3, -0.1]]
             .iter()
             .map(|obs| controller.step(obs)[0])
             .collect();
-        controller.reset();
-        self.calls
-            .lock()
-            .unwrap()
-            .push((signature, conditions.clone()));
-        self.inner.episode(controller, conditions)
+        let mut calls = self.calls.lock().unwrap();
+        calls.extend(conditions.iter().map(|c| (signature.clone(), c.clone())));
+        self.inner.score(candidate, conditions, scores)
     }
 }
 
@@ -207,12 +209,15 @@ fn the_method_holds(algorithm: &[&str]) {
         ),
         Genotype::Neat(genome) => assert!(genome.check(3, 1).is_ok()),
     }
-    let returns = Evaluator::new(1).unwrap().evaluate(
-        &DoublePole::new(&DoublePoleConfig::default()),
-        &e.encoding,
-        &[genotype],
-        pevm,
-    );
+    let returns = Evaluator::new(1)
+        .unwrap()
+        .evaluate(
+            &DoublePole::new(&DoublePoleConfig::default()),
+            &e.encoding,
+            &[genotype],
+            pevm,
+        )
+        .unwrap();
     assert_eq!(
         returns.aggregate(e.aggregation)[0],
         summary.best_performance
@@ -333,12 +338,15 @@ fn post_evaluating_the_last_generation_chooses_among_its_candidates() {
         e.sampling,
     )
     .post_evaluation_matrix();
-    let returns = Evaluator::new(1).unwrap().evaluate(
-        &DoublePole::new(&DoublePoleConfig::default()),
-        &e.encoding,
-        &[controller.body.genotype()],
-        &pevm,
-    );
+    let returns = Evaluator::new(1)
+        .unwrap()
+        .evaluate(
+            &DoublePole::new(&DoublePoleConfig::default()),
+            &e.encoding,
+            &[controller.body.genotype()],
+            &pevm,
+        )
+        .unwrap();
     let worst = returns.row(0).iter().copied().fold(f64::INFINITY, f64::min);
     assert_eq!(worst, summary.best_performance);
     // A budget too small for one generation and the held-back post-evaluation is refused.

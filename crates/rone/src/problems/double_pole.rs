@@ -28,7 +28,7 @@
 //! score is the balanced steps over the maximum.
 
 use crate::net::Controller;
-use crate::problems::Problem;
+use crate::problems::{Candidate, EpisodeError, Problem, episode_by_episode};
 use crate::variation::{Conditions, Parameter, VariationSpace};
 use serde::{Deserialize, Serialize};
 
@@ -226,6 +226,14 @@ pub struct DoublePole {
 }
 
 impl DoublePole {
+    /// The score of one episode of `controller` (already reset) from `conditions`: the
+    /// fraction of the steps it kept the poles up.
+    pub fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64 {
+        let v = &conditions.values;
+        self.run(controller, [v[0], v[1], v[2], v[3], v[4], v[5]])
+            .score
+    }
+
     /// The problem described by `config` (validated by the caller).
     pub fn new(config: &DoublePoleConfig) -> Self {
         let config = config.resolved();
@@ -387,9 +395,14 @@ impl Problem for DoublePole {
         1
     }
 
-    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64 {
-        let v = &conditions.values;
-        self.run(controller, [v[0], v[1], v[2], v[3], v[4], v[5]])
-            .score
+    fn score(
+        &self,
+        candidate: Candidate<'_>,
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) -> Result<(), EpisodeError> {
+        episode_by_episode(candidate, conditions, scores, |controller, c| {
+            self.episode(controller, c)
+        })
     }
 }

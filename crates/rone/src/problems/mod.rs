@@ -8,7 +8,30 @@ pub mod classic;
 pub mod double_pole;
 
 use crate::net::Controller;
+use crate::search::{Encoding, Genotype};
 use crate::variation::{Conditions, VariationSpace};
+
+/// Why an episode could not be run (a simulator that is missing, crashed or hung): the
+/// run stops with it and no score is made up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct EpisodeError(pub String);
+
+/// A candidate controller: how it is encoded and its genotype.
+#[derive(Clone, Copy, Debug)]
+pub struct Candidate<'a> {
+    /// The encoding of the run.
+    pub encoding: &'a Encoding,
+    /// The candidate's genotype.
+    pub genotype: &'a Genotype,
+}
+
+impl<'a> Candidate<'a> {
+    /// Its controller, reset.
+    pub fn controller(&self) -> Box<dyn Controller + 'a> {
+        self.encoding.controller(self.genotype)
+    }
+}
 
 /// A task that scores a controller on one environmental condition per episode.
 pub trait Problem: Sync {
@@ -21,7 +44,34 @@ pub trait Problem: Sync {
     /// Number of values the controller sets each step.
     fn action_size(&self) -> usize;
 
-    /// Runs one episode of `controller` (already reset) from `conditions`; returns its
-    /// score (higher is better).
-    fn episode(&self, controller: &mut dyn Controller, conditions: &Conditions) -> f64;
+    /// Scores `candidate` in one episode from each of `conditions`, into `scores` (one
+    /// per condition; higher is better).
+    fn score(
+        &self,
+        candidate: Candidate<'_>,
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) -> Result<(), EpisodeError>;
+
+    /// Whether episodes can run on this machine (a simulator outside this process
+    /// installed, say), checked before a run's first episode.
+    fn check(&self) -> Result<(), EpisodeError> {
+        Ok(())
+    }
+}
+
+/// The scores of a problem simulated in this process: one controller of `candidate`,
+/// reset before each episode, run by `episode` from each of `conditions`.
+pub fn episode_by_episode(
+    candidate: Candidate<'_>,
+    conditions: &[Conditions],
+    scores: &mut [f64],
+    episode: impl Fn(&mut dyn Controller, &Conditions) -> f64,
+) -> Result<(), EpisodeError> {
+    let mut controller = candidate.controller();
+    for (score, condition) in scores.iter_mut().zip(conditions) {
+        controller.reset();
+        *score = episode(controller.as_mut(), condition);
+    }
+    Ok(())
 }
