@@ -177,8 +177,9 @@ impl ControllerBody {
         }
     }
 
-    /// Checks that the genotype fits the network: `Err` says what is wrong.
-    fn check(&self) -> Result<(), String> {
+    /// Checks that the genotype fits the network (parameter count, finite values, a
+    /// well-formed genome with its own activation order); the reason if not.
+    pub fn check(&self) -> Result<(), String> {
         match self {
             ControllerBody::Network(NetworkController {
                 network,

@@ -15,6 +15,7 @@ pub use algorithm::{
 
 use crate::aggregation::Aggregation;
 use crate::problems::Problem;
+use crate::problems::car_racing::{CarRacing, CarRacingConfig};
 use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
 use crate::search::{Encoding, NeatSpec, Search};
 use crate::seed::stream;
@@ -68,6 +69,8 @@ pub enum ConfigError {
 pub enum ProblemConfig {
     /// Double-pole balancing (`double-pole`, the default).
     DoublePole(DoublePoleConfig),
+    /// Car racing in TORCS (`car-racing`).
+    CarRacing(CarRacingConfig),
 }
 
 impl Default for ProblemConfig {
@@ -85,11 +88,14 @@ impl ProblemConfig {
             "double-pole" => Ok(ProblemConfig::DoublePole(deserialize_section(
                 body, "problem.", origin,
             )?)),
+            "car-racing" => Ok(ProblemConfig::CarRacing(deserialize_section(
+                body, "problem.", origin,
+            )?)),
             other => Err(ConfigError::Invalid {
                 origin: origin.into(),
                 key: "problem.name".into(),
                 value: format!("{other:?}"),
-                expected: "double-pole".into(),
+                expected: "double-pole or car-racing".into(),
             }),
         }
     }
@@ -98,6 +104,7 @@ impl ProblemConfig {
     pub fn resolved(&self) -> Self {
         match self {
             ProblemConfig::DoublePole(c) => ProblemConfig::DoublePole(c.resolved()),
+            ProblemConfig::CarRacing(c) => ProblemConfig::CarRacing(c.clone()),
         }
     }
 
@@ -105,6 +112,7 @@ impl ProblemConfig {
     pub fn build(&self) -> Box<dyn Problem> {
         match self {
             ProblemConfig::DoublePole(c) => Box::new(DoublePole::new(c)),
+            ProblemConfig::CarRacing(c) => Box::new(CarRacing::new(c)),
         }
     }
 
@@ -115,6 +123,7 @@ impl ProblemConfig {
             ProblemConfig::DoublePole(c) => {
                 ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))
             }
+            ProblemConfig::CarRacing(_) => ProblemConfig::CarRacing(CarRacingConfig::default()),
         };
         let object = |config: &ProblemConfig| match serde_json::to_value(config) {
             Ok(serde_json::Value::Object(map)) => map,
@@ -130,16 +139,15 @@ impl ProblemConfig {
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
         match self {
-            ProblemConfig::DoublePole(c) => {
-                c.validate()
-                    .map_err(|(key, value, expected)| ConfigError::Invalid {
-                        origin: origin.into(),
-                        key: format!("problem.{key}"),
-                        value,
-                        expected: expected.into(),
-                    })
-            }
+            ProblemConfig::DoublePole(c) => c.validate(),
+            ProblemConfig::CarRacing(c) => c.validate(),
         }
+        .map_err(|(key, value, expected)| ConfigError::Invalid {
+            origin: origin.into(),
+            key: format!("problem.{key}"),
+            value,
+            expected: expected.into(),
+        })
     }
 }
 

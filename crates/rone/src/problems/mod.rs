@@ -4,6 +4,7 @@
 //! no random generator, clock or mutable state, so serial and threaded evaluation agree
 //! bit for bit.
 
+pub mod car_racing;
 pub mod classic;
 pub mod double_pole;
 
