@@ -5,18 +5,23 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rone::classic::{Classic, Task};
+use rone::config::ProblemConfig;
 use rone::config::{AlgorithmConfig, ControllerConfig, DEFAULT_EXPERIMENT, Experiment};
 use rone::controller::ControllerFile;
 use rone::eval::Evaluator;
 use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
+use rone::problems::Problem;
+use rone::problems::car_racing::{CarRacing, CarRacingConfig, Driver, EpisodeSpec, Gears, Torcs};
 use rone::run::{GenerationRecord, Observer, ScoreSummary, create_run_folder, run};
 use rone::schedule::Budget;
 use rone::seed::stream;
 use rone::sweep::Sweep;
 use rone::variation::Sampling;
+use rone_report::figures::png;
 use rone_report::report::Report;
 use rone_report::reproduce::Study;
+use rone_report::trace::{Trace, lap_figure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -91,6 +96,11 @@ enum Command {
         #[arg(long, value_name = "KEY")]
         compare: Option<String>,
     },
+    /// Car racing in TORCS 1.3.7: check what it needs, race Inferno, trace a lap.
+    Torcs {
+        #[command(subcommand)]
+        command: TorcsCommand,
+    },
     /// Write a sweep folder's report: report.md (the table per cell, with mean, median
     /// and IQR, and the pairwise Mann-Whitney U tests, Bonferroni-corrected) and
     /// report.json (every number), and the figures (box plot, best so far, when the best
@@ -102,6 +112,52 @@ enum Command {
         /// method.frequency); default: every pair.
         #[arg(long, value_name = "KEY")]
         compare: Option<String>,
+    },
+}
+
+/// `rone torcs …`.
+#[derive(Subcommand)]
+enum TorcsCommand {
+    /// Say what car racing needs and whether it is here, in plain words; if all is
+    /// there, race Inferno for 10 simulated seconds to show that TORCS runs.
+    Check,
+    /// Race TORCS's stock Inferno robot (driver 4, car2-trb1, its own setup) from the
+    /// starts `rone eval --seed S --episodes N` uses; prints JSON with every episode
+    /// and the mean fitness.
+    Baseline {
+        /// The robot: inferno.
+        #[arg(long, default_value = "inferno")]
+        driver: String,
+        /// Number of episodes.
+        #[arg(long, default_value_t = 25)]
+        episodes: usize,
+        /// Seed of the starts (as `rone eval --seed`).
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Gears: paper (the paper's rule, as its Inferno) or own (Inferno's stock gears).
+        #[arg(long, default_value = "paper")]
+        gears: String,
+        /// Physics steps of 2 ms per episode.
+        #[arg(long, default_value_t = 50_000)]
+        steps: u64,
+        /// TORCS processes at a time, 0 = one per core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
+    /// Draw one lap: the track's edges and the car's trajectory coloured by speed, as
+    /// lap.svg and lap.png (and the trace, lap.csv), for a controller or for Inferno.
+    Trace {
+        /// A car-racing controller file (a run's best.json); leave out with --inferno.
+        controller: Option<PathBuf>,
+        /// Trace Inferno instead.
+        #[arg(long)]
+        inferno: bool,
+        /// Start position along the track, m.
+        #[arg(long, default_value_t = 0.0)]
+        start: f64,
+        /// Output folder (default: the controller's folder, or the current one).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -454,6 +510,118 @@ fn report_command(dir: &Path, compare: Option<&str>) -> Result<()> {
     Ok(())
 }
 
+fn torcs_command(command: TorcsCommand) -> Result<()> {
+    match command {
+        TorcsCommand::Check => {
+            let torcs = Torcs::from_environment();
+            let findings = torcs.findings();
+            for f in &findings {
+                match &f.problem {
+                    None => println!("ok       {} ({})", f.what, f.path.display()),
+                    Some(fix) => println!("MISSING  {} ({}): {fix}", f.what, f.path.display()),
+                }
+            }
+            let missing = findings.iter().filter(|f| f.problem.is_some()).count();
+            anyhow::ensure!(
+                missing == 0,
+                "{missing} of {} things are missing",
+                findings.len()
+            );
+            let problem = CarRacing::new(&CarRacingConfig {
+                episode_steps: 5_000,
+                ..CarRacingConfig::default()
+            });
+            let record = problem.run(&problem.spec(Driver::Inferno, None, 0.0))?;
+            println!(
+                "ok       TORCS races: Inferno drove {:.1} m in 10 simulated seconds",
+                record.distance
+            );
+            Ok(())
+        }
+        TorcsCommand::Baseline {
+            driver,
+            episodes,
+            seed,
+            gears,
+            steps,
+            threads,
+        } => {
+            anyhow::ensure!(
+                driver == "inferno",
+                "--driver {driver}: the only baseline driver is inferno"
+            );
+            anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
+            let gears = rone::config::from_name(
+                "--gears",
+                &[("paper", Gears::Paper), ("own", Gears::Own)],
+                &gears,
+            )
+            .map_err(anyhow::Error::msg)?;
+            let config = CarRacingConfig {
+                episode_steps: steps,
+                ..CarRacingConfig::default()
+            };
+            config.validate().map_err(|(key, value, expected)| {
+                anyhow::anyhow!("--{key} {value}: expected {expected}")
+            })?;
+            let problem = CarRacing::new(&config);
+            problem.check()?;
+            let baseline =
+                problem.inferno_baseline(episodes, seed, gears, threads_or_cores(threads))?;
+            println!("{}", serde_json::to_string_pretty(&baseline)?);
+            Ok(())
+        }
+        TorcsCommand::Trace {
+            controller,
+            inferno,
+            start,
+            out,
+        } => {
+            let (problem, spec, folder) = match (&controller, inferno) {
+                (Some(path), false) => {
+                    let (file, config) = ControllerFile::read(path)?;
+                    let ProblemConfig::CarRacing(config) = config else {
+                        anyhow::bail!("{}: not a car-racing controller", path.display());
+                    };
+                    let problem = CarRacing::new(&config);
+                    let spec = problem.spec(Driver::Controller, Some(file.body), start);
+                    let folder = path.parent().map(Path::to_path_buf);
+                    (problem, spec, folder)
+                }
+                (None, true) => {
+                    let problem = CarRacing::new(&CarRacingConfig::default());
+                    let spec = problem.spec(Driver::Inferno, None, start);
+                    (problem, spec, None)
+                }
+                _ => anyhow::bail!("give a controller file or --inferno, not both"),
+            };
+            let out = out.or(folder).unwrap_or_else(|| PathBuf::from("."));
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("{}: cannot create", out.display()))?;
+            let csv = std::path::absolute(out.join("lap.csv"))?;
+            let record = problem.run(&EpisodeSpec {
+                trace: Some(csv.clone()),
+                ..spec
+            })?;
+            let trace = Trace::parse(&std::fs::read_to_string(&csv)?)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", csv.display()))?;
+            let who = if inferno { "Inferno" } else { "the controller" };
+            let title = format!("One lap of {who} from {start} m on CG Speedway 1");
+            let svg = lap_figure(&trace, trace.first_lap(record.track_length), &title, 1000)?;
+            std::fs::write(out.join("lap.svg"), &svg)?;
+            std::fs::write(out.join("lap.png"), png(&svg)?)?;
+            eprintln!(
+                "{}: {who} raced {:.1} m ({} laps), top speed {:.0} km/h",
+                out.join("lap.png").display(),
+                record.distance,
+                record.laps,
+                record.top_speed
+            );
+            Ok(())
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(args) => run_command(args),
@@ -466,6 +634,7 @@ fn main() -> ExitCode {
         Command::Functions(args) => functions_command(args),
         Command::Classic(args) => classic_command(args),
         Command::Sweep { sweep, out, jobs } => sweep_command(&sweep, out, jobs),
+        Command::Torcs { command } => torcs_command(command),
         Command::Report { dir, compare } => report_command(&dir, compare.as_deref()),
         Command::Reproduce {
             study,

@@ -574,3 +574,101 @@ fn the_figures_study_runs_once_for_its_three_figures() {
     assert!(study.contains("\"figures\""), "{study}");
     fails_with(&rone(&["reproduce", "fig9"], p), &["fig9", "fig6"]);
 }
+
+/// Whether TORCS is installed; outside CI (`CI=true`), a test that needs it says so and
+/// is skipped.
+fn torcs_installed() -> bool {
+    match rone::problems::car_racing::Torcs::locate() {
+        Ok(_) => true,
+        Err(e) if std::env::var("CI").as_deref() != Ok("true") => {
+            eprintln!("SKIPPED: {e}");
+            false
+        }
+        Err(e) => panic!("TORCS must be installed in CI: {e}"),
+    }
+}
+
+#[test]
+fn torcs_check_baseline_and_trace() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    if !torcs_installed() {
+        // Without TORCS the check names what is missing and fails.
+        let output = rone(&["torcs", "check"], p);
+        assert!(!output.status.success());
+        return;
+    }
+    let output = rone(&["torcs", "check"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let text = String::from_utf8_lossy(&output.stdout).into_owned();
+    assert!(
+        text.contains("ok       TORCS races: Inferno drove"),
+        "{text}"
+    );
+    let output = rone(
+        &[
+            "torcs",
+            "baseline",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+            "--steps",
+            "5000",
+        ],
+        p,
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let baseline: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let episodes = baseline["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 2);
+    let mean =
+        (episodes[0]["fitness"].as_f64().unwrap() + episodes[1]["fitness"].as_f64().unwrap()) / 2.0;
+    assert!((baseline["fitness"].as_f64().unwrap() - mean).abs() < 1e-9);
+    assert_eq!(baseline["gears"], "paper");
+    assert!(
+        baseline["setup"]
+            .as_str()
+            .unwrap()
+            .contains("Inferno's own")
+    );
+    // 10 s from a standing start: a few hundred metres.
+    assert!(
+        episodes
+            .iter()
+            .all(|e| (200.0..600.0).contains(&e["distance"].as_f64().unwrap()))
+    );
+    fails_with(
+        &rone(&["torcs", "baseline", "--driver", "berniw"], p),
+        &["--driver berniw", "inferno"],
+    );
+    fails_with(
+        &rone(&["torcs", "baseline", "--gears", "auto"], p),
+        &["auto", "paper", "own"],
+    );
+    let output = rone(
+        &[
+            "torcs",
+            "trace",
+            "--inferno",
+            "--start",
+            "500",
+            "--out",
+            "lap",
+        ],
+        p,
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let png = std::fs::read(p.join("lap/lap.png")).unwrap();
+    assert!(
+        png.starts_with(b"\x89PNG") && png.len() > 20_000,
+        "{}",
+        png.len()
+    );
+    let svg = std::fs::read_to_string(p.join("lap/lap.svg")).unwrap();
+    assert!(svg.contains("km/h") && svg.contains("CG Speedway 1"));
+    fails_with(
+        &rone(&["torcs", "trace"], p),
+        &["controller file or --inferno"],
+    );
+}

@@ -15,7 +15,7 @@ use std::sync::Arc;
 const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 /// The family name every figure's text uses.
-const FAMILY: &str = "DejaVu Sans";
+pub(crate) const FAMILY: &str = "DejaVu Sans";
 
 /// Why a figure could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -28,7 +28,7 @@ pub enum FigureError {
     Empty(String),
 }
 
-fn draw_error<E: std::fmt::Display>(e: E) -> FigureError {
+pub(crate) fn draw_error<E: std::fmt::Display>(e: E) -> FigureError {
     FigureError::Draw(e.to_string())
 }
 

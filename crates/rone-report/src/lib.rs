@@ -4,9 +4,11 @@
 //! [`stats`]: the summary of a table cell (mean, median, IQR) and the pairwise
 //! Mann-Whitney U tests with Bonferroni's correction that the paper reports; [`report`]:
 //! a sweep folder's table and tests, as `report.md` and `report.json`; [`reproduce`]: the
-//! paper's studies as sweeps, and its tables to compare with.
+//! paper's studies as sweeps, and its tables to compare with; [`trace`]: a car's lap in
+//! TORCS as a picture.
 
 pub mod figures;
 pub mod report;
 pub mod reproduce;
 pub mod stats;
+pub mod trace;

@@ -23,6 +23,7 @@
 use crate::figures::{BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, png};
 use crate::reproduce::{PaperEntry, PaperTable, Study};
 use crate::stats::{CellSummary, Comparison, StatsError, pairwise};
+use rone::run::GenerationRecord;
 use rone::sweep::{Manifest, SweepError};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -83,15 +84,12 @@ pub struct Report {
 }
 
 /// A run's best performance so far, (episodes used, best performance) per generation,
-/// from its `generations.csv` (rows without a performance skipped).
+/// from its `generations.csv` (rows without a performance skipped; none if unreadable).
 fn best_so_far(folder: &Path) -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(folder.join("generations.csv")).unwrap_or_default();
-    text.lines()
-        .skip(1)
-        .filter_map(|row| {
-            let cells: Vec<&str> = row.split(',').collect();
-            Some((cells.get(1)?.parse().ok()?, cells.get(5)?.parse().ok()?))
-        })
+    GenerationRecord::read_csv(&folder.join("generations.csv"))
+        .unwrap_or_default()
+        .iter()
+        .filter_map(|g| Some((g.evaluations as f64, g.best_performance?)))
         .collect()
 }
 

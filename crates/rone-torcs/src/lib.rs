@@ -7,13 +7,16 @@
 //!   steering and accelerate/brake outputs and the paper's gear rule ([`drive`]);
 //! - index 1 is TORCS's stock Inferno robot (its driver 4, loaded from Inferno's own
 //!   library with its own car setup), to which every callback is passed on; with the
-//!   paper's gear rule asked for, the module sets Inferno's gear after Inferno drives.
+//!   paper's gear rule asked for, the module sets Inferno's forward gears after
+//!   Inferno drives (Inferno still engages neutral and reverse itself to turn round).
 //!
 //! Either way the module measures the episode (distance raced, off-track physics steps,
 //! a tailspin), ends it after the requested physics steps by marking the car finished,
 //! and writes one [`EpisodeRecord`] as JSON. The episode is described by the JSON file
 //! named in `RONE_TORCS_EPISODE` ([`EpisodeSpec`]); with a trace asked for, it also
-//! writes the track's edges and the car's position and speed every step (CSV).
+//! writes a CSV file: the header `kind,a,b,c,d,e`, then one `edge,x_left,y_left,
+//! x_right,y_right,` row per track piece (its start corners, in m), then one
+//! `car,time,x,y,speed,distance` row per robot step (s, m, m, km/h, m raced).
 //!
 //! A controller's car setup is Inferno's (`drivers/inferno/4/default.xml`, with the
 //! fuel Inferno would load for the race) or the car's default, as the episode says.
@@ -439,7 +442,13 @@ unsafe extern "C" fn drive_car(_index: c_int, car: *mut c_void, situation: *mut 
             }
             (None, None) => return Err("the episode has no driver".into()),
         }
-        if episode.controller.is_some() || episode.spec.gears == Gears::Paper {
+        // The paper's gear rule for every forward gear; Inferno still engages neutral
+        // and reverse itself to turn round when it believes it is stuck (it does at
+        // some standing starts), which the rule would otherwise forbid for ever.
+        let wants: c_int = unsafe { read(car, CTRL_GEAR) };
+        let inferno_reversing = episode.inferno.is_some() && wants <= 0;
+        let paper = episode.controller.is_some() || episode.spec.gears == Gears::Paper;
+        if paper && !inferno_reversing {
             let current: c_int = unsafe { read(car, CAR_GEAR) };
             unsafe { write(car, CTRL_GEAR, gear(current, sensed.speed * 3.6)) };
         }
@@ -465,7 +474,8 @@ unsafe extern "C" fn drive_car(_index: c_int, car: *mut c_void, situation: *mut 
                 episode.traced_track = true;
             }
             let (x, y): (f32, f32) = unsafe { (read(car, CAR_POS_X), read(car, CAR_POS_Y)) };
-            writeln!(trace, "car,{time},{x},{y},{},", sensed.speed * 3.6).map_err(io)?;
+            let (speed, distance) = (sensed.speed * 3.6, episode.tally.distance);
+            writeln!(trace, "car,{time},{x},{y},{speed},{distance}").map_err(io)?;
         }
         if steps >= episode.spec.steps {
             let state: c_int = unsafe { read(car, CAR_STATE) };

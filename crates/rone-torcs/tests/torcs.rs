@@ -6,7 +6,8 @@
 use rone::controller::{ControllerBody, NetworkController};
 use rone::net::{Activation, NetworkKind, NetworkSpec};
 use rone::problems::car_racing::{
-    CarRacing, CarRacingConfig, Driver, Ending, Gears, TRACK_LENGTH, Torcs, fitness,
+    CarRacing, CarRacingConfig, Driver, Ending, Gears, OffTrackPenalty, TRACK_LENGTH, Torcs,
+    fitness,
 };
 
 /// TORCS, or none (and why) when it is not installed outside CI.
@@ -69,7 +70,10 @@ fn a_centre_line_driver_completes_episodes_from_two_starts() {
         assert!((300.0..700.0).contains(&record.distance), "{record:?}");
         assert_eq!(record.off_track_steps, 0, "{record:?}");
         assert!(!record.tailspin);
-        assert_eq!(fitness(&record, 15_000), record.distance);
+        assert_eq!(
+            fitness(&record, 15_000, OffTrackPenalty::SquaredFraction),
+            record.distance
+        );
     }
 }
 
@@ -85,4 +89,81 @@ fn inferno_races_in_the_same_conditions() {
         assert_eq!(record.ending, Ending::Time);
         assert!((50_000..50_011).contains(&record.steps), "{record:?}");
     }
+}
+
+#[test]
+fn a_torcs_that_hangs_or_fails_is_retried_once_then_reported_with_its_episode() {
+    let Some(torcs) = torcs() else { return };
+    let problem = CarRacing::new(&CarRacingConfig::default());
+    let spec = problem.spec(Driver::Inferno, None, 100.0);
+    // Past its timeout: stopped, twice.
+    let e = torcs
+        .episode(&spec, std::time::Duration::from_millis(1))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("from 100 m failed twice") && e.contains("did not finish within 0.001 s"),
+        "{e}"
+    );
+    // A module that is not one: TORCS races no driver and writes no record.
+    let bogus = tempfile::NamedTempFile::new().unwrap();
+    let broken = Torcs {
+        module: bogus.path().to_path_buf(),
+        ..torcs
+    };
+    let e = broken
+        .episode(&spec, std::time::Duration::from_secs(20))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("failed twice") && e.contains("TORCS"), "{e}");
+    // No made-up score: the run stops with the reason.
+    let e = rone::run::run_on(
+        &rone::config::Experiment::load(
+            "[problem]\nname = \"car-racing\"\ntimeout = 0.001\n[method]\nnee = 1\nnve = 1\n\
+             budget = 100\ntest_episodes = 0\n[run]\nthreads = 1\n",
+            "hang.toml",
+            &[],
+        )
+        .unwrap(),
+        &problem_with_timeout(0.001),
+        tempfile::tempdir().unwrap().path(),
+        &mut (),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("did not finish within"), "{e}");
+}
+
+fn problem_with_timeout(timeout: f64) -> CarRacing {
+    CarRacing::new(&CarRacingConfig {
+        timeout,
+        ..CarRacingConfig::default()
+    })
+}
+
+/// A few generations of xNES on 30-second episodes: the best controller's performance
+/// beats the first generation's best.
+#[test]
+fn a_tiny_evolution_improves_on_its_first_generation() {
+    let Some(_) = torcs() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let experiment = rone::config::Experiment::load(
+        "[problem]\nname = \"car-racing\"\nepisode_steps = 15000\n\
+         [controller]\nkind = \"feed-forward\"\nhidden = 4\n\
+         [method]\nnee = 3\nnve = 5\nfrequency = 0.05\nbudget = 1200\ntest_episodes = 0\n\
+         [run]\nseed = 3\nthreads = 2\n",
+        "tiny-car.toml",
+        &[],
+    )
+    .unwrap();
+    let summary = rone::run::run(&experiment, dir.path(), &mut ()).unwrap();
+    let generations =
+        rone::run::GenerationRecord::read_csv(&dir.path().join("generations.csv")).unwrap();
+    let first = generations[0].performance.unwrap();
+    eprintln!(
+        "first generation {first}, best {}",
+        summary.best_performance
+    );
+    assert!(summary.generations >= 10, "{}", summary.generations);
+    assert!(summary.best_performance > first, "{generations:?}");
 }

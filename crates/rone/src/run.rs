@@ -80,6 +80,46 @@ pub struct GenerationRecord {
     pub step_size: Option<f64>,
 }
 
+impl GenerationRecord {
+    /// The rows of the `generations.csv` at `path`; the error names the file and row.
+    pub fn read_csv(path: &Path) -> Result<Vec<GenerationRecord>, String> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        text.lines()
+            .enumerate()
+            .skip(1)
+            .map(|(n, row)| {
+                let bad = || {
+                    format!(
+                        "{}: row {} is not a generation: {row:?}",
+                        path.display(),
+                        n + 1
+                    )
+                };
+                let cells: Vec<&str> = row.split(',').collect();
+                if cells.len() != 7 {
+                    return Err(bad());
+                }
+                let optional = |i: usize| -> Result<Option<f64>, String> {
+                    match cells[i] {
+                        "" => Ok(None),
+                        cell => cell.parse().map(Some).map_err(|_| bad()),
+                    }
+                };
+                Ok(GenerationRecord {
+                    generation: cells[0].parse().map_err(|_| bad())?,
+                    evaluations: cells[1].parse().map_err(|_| bad())?,
+                    best_fitness: cells[2].parse().map_err(|_| bad())?,
+                    mean_fitness: cells[3].parse().map_err(|_| bad())?,
+                    performance: optional(4)?,
+                    best_performance: optional(5)?,
+                    step_size: optional(6)?,
+                })
+            })
+            .collect()
+    }
+}
+
 /// Scores of one controller on a set of conditions.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ScoreSummary {

@@ -282,16 +282,9 @@ fn evolution_improves_on_the_first_generation() {
     let e = experiment(&["method.budget=150000", "run.threads=2"]);
     let dir = tempfile::tempdir().unwrap();
     let summary = run(&e, dir.path(), &mut ()).unwrap();
-    let csv = std::fs::read_to_string(dir.path().join("generations.csv")).unwrap();
-    let first: f64 = csv
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .nth(4)
-        .unwrap()
-        .parse()
-        .unwrap();
+    let generations =
+        rone::run::GenerationRecord::read_csv(&dir.path().join("generations.csv")).unwrap();
+    let first = generations[0].performance.unwrap();
     assert!(
         summary.best_performance > first + 0.02,
         "no progress: {first} → {}",
@@ -364,4 +357,25 @@ fn post_evaluating_the_last_generation_chooses_among_its_candidates() {
         small.contains("method.budget") && small.contains("last-generation"),
         "{small}"
     );
+}
+
+#[test]
+fn a_generations_file_reads_back_and_a_bad_row_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("generations.csv");
+    std::fs::write(
+        &path,
+        "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size\n\
+         0,88,1.5,0.5,1.25,1.25,\n1,176,2.5,1.0,,1.25,0.9\n2,x,1,1,1,1,1\n",
+    )
+    .unwrap();
+    let e = rone::run::GenerationRecord::read_csv(&path).unwrap_err();
+    assert!(e.contains("generations.csv: row 4"), "{e}");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.lines().take(3).collect::<Vec<_>>().join("\n")).unwrap();
+    let rows = rone::run::GenerationRecord::read_csv(&path).unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!((rows[0].performance, rows[0].step_size), (Some(1.25), None));
+    assert_eq!((rows[1].performance, rows[1].step_size), (None, Some(0.9)));
+    assert_eq!(rows[1].evaluations, 176);
 }

@@ -7,12 +7,23 @@
 //! 50,000 = 100 simulated seconds: the paper says "50,000 simulation steps (which
 //! correspond approximately to 200 s)", but 50,000 steps of TORCS's 2 ms are 100 s,
 //! and the paper's own figure for Inferno, 4658.6 m, is what Inferno covers here in
-//! 100 s from a standing start, about 9,900 m in 200 s). Its fitness is the paper's
-//! `f = d·(1 − 0.25·n_out²/N)·(1 − 0.25·a)`: d the distance raced in m, n_out the
+//! 100 s from a standing start, about 9,900 m in 200 s). Its fitness is
+//! `f = d·(1 − 0.25·(n_out/N)²)·(1 − 0.25·a)`: d the distance raced in m, n_out the
 //! physics steps with the car's centre beyond an edge of the track, N the episode's
 //! physics steps and a whether the car spun (see the module's documentation for how
 //! each is measured). An episode that ends early (the car eliminated for damage above
-//! 10,000 or a lap longer than TORCS allows) keeps its real partial score.
+//! 10,000 or a lap longer than TORCS allows) keeps its real partial score, and one
+//! whose simulation broke down (TORCS reports no finite distance) scores NaN, the
+//! worst.
+//!
+//! The paper prints the off-track factor as `1 − 0.25·n_out²/N`. Taken literally it
+//! falls below zero once the car is off the track for 2√N steps (447 of 50,000, under a
+//! second), reaching −12,499 for a car always off it, and then rewards driving
+//! backwards: measured here, a random controller's episode from 221 m with d = −3 m
+//! and 44,595 steps off the track scores +29,800, six times Inferno. Read with the
+//! fraction squared, the factor is at most a quarter off, like the tailspin's, which
+//! is what the two 0.25s suggest; that is the default (`off_track_penalty =
+//! "squared-fraction"`), and `"as-printed"` keeps the literal formula.
 //!
 //! rone and the module talk across a process and file boundary (the module is loaded
 //! into TORCS, GPL-2.0-or-later; this crate keeps its own licence): rone writes an
@@ -91,6 +102,17 @@ pub enum Gears {
     Own,
 }
 
+/// How off-track steps reduce the fitness (see the module docs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OffTrackPenalty {
+    /// `1 − 0.25·(n_out/N)²`: at most a quarter off.
+    #[default]
+    SquaredFraction,
+    /// `1 − 0.25·n_out²/N`, as the paper prints it.
+    AsPrinted,
+}
+
 /// The `[problem]` section of a car-racing experiment (`name = "car-racing"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,6 +123,8 @@ pub struct CarRacingConfig {
     pub timeout: f64,
     /// The car's setup (`inferno`, the default, or `default`).
     pub setup: CarSetup,
+    /// The off-track factor (`squared-fraction`, the default, or `as-printed`).
+    pub off_track_penalty: OffTrackPenalty,
 }
 
 impl Default for CarRacingConfig {
@@ -109,6 +133,7 @@ impl Default for CarRacingConfig {
             episode_steps: 50_000,
             timeout: 60.0,
             setup: CarSetup::Inferno,
+            off_track_penalty: OffTrackPenalty::SquaredFraction,
         }
     }
 }
@@ -176,7 +201,9 @@ pub enum Ending {
 pub struct EpisodeRecord {
     /// The start position in m.
     pub start: f64,
-    /// Distance raced in m since the episode's first step.
+    /// Distance raced in m since the episode's first step (NaN, written as null, when
+    /// TORCS's simulation broke down).
+    #[serde(deserialize_with = "null_as_nan")]
     pub distance: f64,
     /// Physics steps with the car's centre beyond an edge of the track.
     pub off_track_steps: u64,
@@ -196,13 +223,21 @@ pub struct EpisodeRecord {
     pub track_length: f64,
 }
 
-/// The paper's fitness of an episode of `steps` physics steps (N):
-/// `d·(1 − 0.25·n_out²/N)·(1 − 0.25·a)`, taken literally (it is negative when the car
-/// spends more than 2√N steps off the track).
-pub fn fitness(record: &EpisodeRecord, steps: u64) -> f64 {
-    let n_out = record.off_track_steps as f64;
+/// A number written as null (JSON has no NaN) read back as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// The fitness of an episode of `steps` physics steps (N) with the off-track factor
+/// `penalty`: `d·(off-track factor)·(1 − 0.25·a)` (see the module docs).
+pub fn fitness(record: &EpisodeRecord, steps: u64, penalty: OffTrackPenalty) -> f64 {
+    let (n_out, n) = (record.off_track_steps as f64, steps as f64);
+    let off_track = match penalty {
+        OffTrackPenalty::SquaredFraction => 1.0 - 0.25 * (n_out / n).powi(2),
+        OffTrackPenalty::AsPrinted => 1.0 - 0.25 * n_out * n_out / n,
+    };
     let spin = if record.tailspin { 1.0 } else { 0.0 };
-    record.distance * (1.0 - 0.25 * n_out * n_out / steps as f64) * (1.0 - 0.25 * spin)
+    record.distance * off_track * (1.0 - 0.25 * spin)
 }
 
 /// Why TORCS cannot be used here.
@@ -241,22 +276,27 @@ pub struct Finding {
 
 impl Torcs {
     /// The installation from the environment (`RONE_TORCS_LIBDIR`, `RONE_TORCS_DATADIR`,
-    /// `RONE_TORCS_MODULE`), else Debian's folders and the module beside the running
-    /// program (where `cargo build --release --workspace` puts both) or in its parent
-    /// folder (a test program's).
+    /// `RONE_TORCS_MODULE`), else Debian's folders and the module cargo built beside
+    /// the running program: in its folder (`cargo build --release` puts it beside
+    /// `rone`), its `deps/` folder or its parent (where `cargo test` leaves it), the
+    /// newest of those that exist.
     pub fn from_environment() -> Self {
         let var = |name: &str| std::env::var_os(name).map(PathBuf::from);
         let module = var("RONE_TORCS_MODULE").unwrap_or_else(|| {
             let exe = std::env::current_exe().unwrap_or_default();
-            let beside = exe.with_file_name(MODULE_FILE);
-            let above = exe
-                .parent()
-                .and_then(Path::parent)
-                .map(|p| p.join(MODULE_FILE));
-            match above {
-                Some(above) if !beside.is_file() && above.is_file() => above,
-                _ => beside,
-            }
+            let dir = exe.parent().unwrap_or(Path::new("."));
+            let candidates = [
+                Some(dir.join(MODULE_FILE)),
+                Some(dir.join("deps").join(MODULE_FILE)),
+                dir.parent().map(|p| p.join(MODULE_FILE)),
+            ];
+            let modified = |p: &PathBuf| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+            candidates
+                .iter()
+                .flatten()
+                .filter_map(|p| Some((modified(p)?, p.clone())))
+                .max()
+                .map_or_else(|| dir.join(MODULE_FILE), |(_, p)| p)
         });
         Torcs {
             libdir: var("RONE_TORCS_LIBDIR").unwrap_or_else(|| DEBIAN_LIBDIR.into()),
@@ -630,13 +670,121 @@ impl Problem for CarRacing {
         for (score, condition) in scores.iter_mut().zip(conditions) {
             let spec = self.spec(Driver::Controller, Some(body.clone()), condition.values[0]);
             let record = self.run(&spec)?;
-            *score = fitness(&record, self.config.episode_steps);
+            *score = fitness(
+                &record,
+                self.config.episode_steps,
+                self.config.off_track_penalty,
+            );
         }
         Ok(())
     }
 
     fn check(&self) -> Result<(), EpisodeError> {
         self.torcs().map(|_| ())
+    }
+}
+
+/// One baseline episode: its record and fitness.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BaselineEpisode {
+    /// The paper's fitness of the episode.
+    pub fitness: f64,
+    /// What the module measured.
+    #[serde(flatten)]
+    pub record: EpisodeRecord,
+}
+
+/// A hand-written robot raced from a set of starts (`rone torcs baseline`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Baseline {
+    /// The robot.
+    pub driver: &'static str,
+    /// The car.
+    pub car: &'static str,
+    /// The car's setup.
+    pub setup: &'static str,
+    /// The gear rule.
+    pub gears: Gears,
+    /// The track.
+    pub track: &'static str,
+    /// Physics steps per episode.
+    pub steps: u64,
+    /// The seed of the starts (those of `rone eval --seed`).
+    pub seed: u64,
+    /// Every episode.
+    pub episodes: Vec<BaselineEpisode>,
+    /// The mean fitness.
+    pub fitness: f64,
+}
+
+impl CarRacing {
+    /// The start positions of `rone eval --seed seed` with `episodes` episodes.
+    pub fn starts(&self, seed: u64, episodes: usize) -> Vec<f64> {
+        self.space
+            .sample(
+                crate::variation::Sampling::Uniform,
+                &mut crate::seed::stream(seed, "eval", 0),
+                episodes,
+            )
+            .iter()
+            .map(|c| c.values[0])
+            .collect()
+    }
+
+    /// Runs every episode of `specs`, `threads` at a time, in order.
+    pub fn run_all(
+        &self,
+        specs: &[EpisodeSpec],
+        threads: usize,
+    ) -> Result<Vec<EpisodeRecord>, EpisodeError> {
+        use rayon::prelude::*;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .map_err(|e| EpisodeError(format!("cannot start {threads} threads: {e}")))?;
+        pool.install(|| specs.par_iter().map(|spec| self.run(spec)).collect())
+    }
+
+    /// Inferno raced from the starts of `rone eval --seed seed`, with `gears`.
+    pub fn inferno_baseline(
+        &self,
+        episodes: usize,
+        seed: u64,
+        gears: Gears,
+        threads: usize,
+    ) -> Result<Baseline, EpisodeError> {
+        let specs: Vec<EpisodeSpec> = self
+            .starts(seed, episodes)
+            .into_iter()
+            .map(|start| EpisodeSpec {
+                gears,
+                ..self.spec(Driver::Inferno, None, start)
+            })
+            .collect();
+        let records = self.run_all(&specs, threads)?;
+        let episodes: Vec<BaselineEpisode> = records
+            .into_iter()
+            .map(|record| BaselineEpisode {
+                fitness: fitness(
+                    &record,
+                    self.config.episode_steps,
+                    self.config.off_track_penalty,
+                ),
+                record,
+            })
+            .collect();
+        let scores: Vec<f64> = episodes.iter().map(|e| e.fitness).collect();
+        Ok(Baseline {
+            driver: "inferno (TORCS's driver inferno 4)",
+            car: CAR,
+            setup: "Inferno's own (drivers/inferno/4/default.xml, with the fuel Inferno loads)",
+            gears,
+            track: TRACK,
+            steps: self.config.episode_steps,
+            seed,
+            fitness: crate::aggregation::mean(&scores),
+            episodes,
+        })
     }
 }
 
@@ -660,14 +808,32 @@ mod tests {
     }
 
     #[test]
-    fn the_papers_fitness_by_hand() {
-        assert_eq!(fitness(&record(4000.0, 0, false), 50_000), 4000.0);
-        // 100 steps out of 50,000: 1 − 0.25·10⁴/5·10⁴ = 0.95.
-        assert!((fitness(&record(4000.0, 100, false), 50_000) - 3800.0).abs() < 1e-9);
-        // A spin costs a quarter.
-        assert_eq!(fitness(&record(4000.0, 0, true), 50_000), 3000.0);
-        // Off the track for more than 2√N steps, the fitness is negative.
-        assert!(fitness(&record(4000.0, 500, false), 50_000) < 0.0);
+    fn the_fitness_by_hand() {
+        let f = |r: &EpisodeRecord, penalty| fitness(r, 50_000, penalty);
+        for penalty in [OffTrackPenalty::SquaredFraction, OffTrackPenalty::AsPrinted] {
+            assert_eq!(f(&record(4000.0, 0, false), penalty), 4000.0);
+            // A spin costs a quarter.
+            assert_eq!(f(&record(4000.0, 0, true), penalty), 3000.0);
+        }
+        // Half the steps off: 1 − 0.25·0.5² = 0.9375.
+        let half = record(4000.0, 25_000, false);
+        assert_eq!(f(&half, OffTrackPenalty::SquaredFraction), 3750.0);
+        // As printed, 100 steps out of 50,000: 1 − 0.25·10⁴/5·10⁴ = 0.95; past 2√N
+        // steps the fitness turns negative, and a car going backwards scores well.
+        assert!((f(&record(4000.0, 100, false), OffTrackPenalty::AsPrinted) - 3800.0).abs() < 1e-9);
+        assert!(f(&record(4000.0, 500, false), OffTrackPenalty::AsPrinted) < 0.0);
+        assert!(f(&record(-3.0, 44_595, false), OffTrackPenalty::AsPrinted) > 29_000.0);
+        assert!(
+            f(
+                &record(-3.0, 44_595, false),
+                OffTrackPenalty::SquaredFraction
+            ) < 0.0
+        );
+        // A broken-down simulation: no finite distance, a NaN score.
+        let text = serde_json::to_string(&record(f64::NAN, 0, false)).unwrap();
+        assert!(text.contains(r#""distance":null"#), "{text}");
+        let back: EpisodeRecord = serde_json::from_str(&text).unwrap();
+        assert!(f(&back, OffTrackPenalty::SquaredFraction).is_nan());
     }
 
     #[test]

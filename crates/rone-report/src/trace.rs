@@ -1,0 +1,243 @@
+//! A lap in TORCS as a picture (the paper's Figure 3, bottom): the track's edges and
+//! the car's trajectory coloured by its speed, from the trace the rone module writes
+//! (its format is in the `rone-torcs` crate's documentation).
+
+use crate::figures::{FAMILY, FigureError, draw_error};
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+
+/// One robot step of the car.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarPoint {
+    /// Simulated time, s.
+    pub time: f64,
+    /// Position, m.
+    pub x: f64,
+    /// Position, m.
+    pub y: f64,
+    /// Speed, km/h.
+    pub speed: f64,
+    /// Distance raced so far, m.
+    pub distance: f64,
+}
+
+/// A trace: the track's edges and the car's steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    /// The left edge, one point per track piece.
+    pub left: Vec<(f64, f64)>,
+    /// The right edge.
+    pub right: Vec<(f64, f64)>,
+    /// The car, step by step.
+    pub car: Vec<CarPoint>,
+}
+
+impl Trace {
+    /// Reads a trace file's text; the error names the line.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let mut trace = Trace {
+            left: Vec::new(),
+            right: Vec::new(),
+            car: Vec::new(),
+        };
+        for (n, line) in text.lines().enumerate().skip(1) {
+            let cells: Vec<&str> = line.split(',').collect();
+            let number = |i: usize| -> Result<f64, String> {
+                cells
+                    .get(i)
+                    .and_then(|c| c.parse().ok())
+                    .ok_or_else(|| format!("line {}: {line:?} is not a trace row", n + 1))
+            };
+            match cells[0] {
+                "edge" => {
+                    trace.left.push((number(1)?, number(2)?));
+                    trace.right.push((number(3)?, number(4)?));
+                }
+                "car" => trace.car.push(CarPoint {
+                    time: number(1)?,
+                    x: number(2)?,
+                    y: number(3)?,
+                    speed: number(4)?,
+                    distance: number(5)?,
+                }),
+                _ => return Err(format!("line {}: {line:?} is not a trace row", n + 1)),
+            }
+        }
+        if trace.left.len() < 3 || trace.car.is_empty() {
+            return Err("the trace has no track or no car steps".into());
+        }
+        Ok(trace)
+    }
+
+    /// The car's steps up to one lap of `length` m raced (all of them if it raced less).
+    pub fn first_lap(&self, length: f64) -> &[CarPoint] {
+        let end = self
+            .car
+            .iter()
+            .position(|p| p.distance >= length)
+            .map_or(self.car.len(), |i| i + 1);
+        &self.car[..end]
+    }
+}
+
+/// The picture of `points` on the trace's track as SVG, `width` pixels wide (its
+/// height follows the track's shape), with a colour bar of the speed.
+pub fn lap_figure(
+    trace: &Trace,
+    points: &[CarPoint],
+    title: &str,
+    width: u32,
+) -> Result<String, FigureError> {
+    let all = trace.left.iter().chain(&trace.right);
+    let (x0, x1, y0, y1) = all.fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(x0, x1, y0, y1), &(x, y)| (x0.min(x), x1.max(x), y0.min(y), y1.max(y)),
+    );
+    let pad = 0.05 * (x1 - x0).max(y1 - y0);
+    let (x_range, y_range) = ((x0 - pad)..(x1 + pad), (y0 - pad)..(y1 + pad));
+    // Plot area in proportion to the track, plus room for the title, axes and bar.
+    let plot_width = f64::from(width - 200);
+    let height =
+        (plot_width * (y_range.end - y_range.start) / (x_range.end - x_range.start)) as u32 + 150;
+    let (slow, fast) = points
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.speed), b.max(p.speed))
+        });
+    let fast = fast.max(slow + 1.0);
+    let colour =
+        |speed: f64| ViridisRGB::get_color_normalized(speed as f32, slow as f32, fast as f32);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        let (plot, bar) = root.split_horizontally(width - 120);
+        let mut chart = ChartBuilder::on(&plot)
+            .caption(title, (FAMILY, 22))
+            .margin(20)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x_range, y_range)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .draw()
+            .map_err(draw_error)?;
+        for edge in [&trace.left, &trace.right] {
+            let closed: Vec<(f64, f64)> = edge.iter().chain(edge.first()).copied().collect();
+            chart
+                .draw_series([PathElement::new(closed, BLACK.stroke_width(2))])
+                .map_err(draw_error)?;
+        }
+        chart
+            .draw_series(points.windows(2).map(|w| {
+                PathElement::new(
+                    vec![(w[0].x, w[0].y), (w[1].x, w[1].y)],
+                    colour(w[0].speed).stroke_width(3),
+                )
+            }))
+            .map_err(draw_error)?;
+        // The colour bar: speed from slow (bottom) to fast (top).
+        let bar_height = (height as i32 - 160).max(100);
+        let steps = 50;
+        for k in 0..steps {
+            let speed = slow + (fast - slow) * f64::from(k) / f64::from(steps - 1);
+            let top = 80 + bar_height - (k + 1) * bar_height / steps;
+            bar.draw(&Rectangle::new(
+                [(20, top), (45, top + bar_height / steps + 1)],
+                colour(speed).filled(),
+            ))
+            .map_err(draw_error)?;
+        }
+        let text = |s: String, y: i32| bar.draw(&Text::new(s, (50, y), (FAMILY, 14)));
+        text(format!("{fast:.0} km/h"), 72).map_err(draw_error)?;
+        // (+ 0.0 turns a −0 into 0.)
+        text(
+            format!("{:.0} km/h", slow.max(0.0) + 0.0),
+            80 + bar_height - 6,
+        )
+        .map_err(draw_error)?;
+        text("speed".to_string(), 50).map_err(draw_error)?;
+        root.present().map_err(draw_error)?;
+    }
+    Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A round track of radius 100 m, 15 m wide, and a car going round at speeds
+    /// rising from 50 to 150 km/h.
+    fn round() -> Trace {
+        let mut text = String::from("kind,a,b,c,d,e\n");
+        for k in 0..40 {
+            let a = f64::from(k) * std::f64::consts::TAU / 40.0;
+            let (c, s) = (a.cos(), a.sin());
+            text += &format!(
+                "edge,{},{},{},{},\n",
+                92.5 * c,
+                92.5 * s,
+                107.5 * c,
+                107.5 * s
+            );
+        }
+        for k in 0..200 {
+            let a = f64::from(k) * std::f64::consts::TAU / 150.0;
+            let (c, s) = (a.cos(), a.sin());
+            let d = 100.0 * a;
+            text += &format!(
+                "car,{k},{},{},{},{d}\n",
+                100.0 * c,
+                100.0 * s,
+                50.0 + f64::from(k) / 2.0
+            );
+        }
+        Trace::parse(&text).unwrap()
+    }
+
+    #[test]
+    fn a_trace_reads_back_and_cuts_at_one_lap() {
+        let trace = round();
+        assert_eq!((trace.left.len(), trace.car.len()), (40, 200));
+        // One lap of 628.3 m: steps 0…150.
+        let lap = trace.first_lap(std::f64::consts::TAU * 100.0);
+        assert_eq!(lap.len(), 151);
+        assert!(
+            Trace::parse("kind\nwheel,1,2\n")
+                .unwrap_err()
+                .contains("line 2")
+        );
+        assert!(Trace::parse("kind\n").is_err());
+    }
+
+    #[test]
+    fn the_lap_figure_draws_edges_trajectory_and_speed_bar() {
+        let trace = round();
+        let svg = lap_figure(&trace, trace.first_lap(628.3), "A lap", 800).unwrap();
+        for text in ["A lap", "x (m)", "y (m)", "speed", "50 km/h", "125 km/h"] {
+            assert!(svg.contains(text), "{text} missing");
+        }
+        // Two edges, then one coloured segment per step of the lap.
+        assert!(
+            svg.matches("<polyline").count() >= 2 + 150,
+            "{}",
+            svg.matches("<polyline").count()
+        );
+        let png = crate::figures::png(&svg).unwrap();
+        let image = resvg::tiny_skia::Pixmap::decode_png(&png).unwrap();
+        assert_eq!(image.width(), 800);
+        // A round track: the plot is about as tall as it is wide.
+        assert!((700..=900).contains(&image.height()), "{}", image.height());
+    }
+}
