@@ -20,7 +20,7 @@ use rone::sweep::Sweep;
 use rone::variation::Sampling;
 use rone_report::figures::png;
 use rone_report::report::Report;
-use rone_report::reproduce::Study;
+use rone_report::reproduce::{Study, Table3, Table3Row};
 use rone_report::trace::{Trace, lap_figure};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -72,18 +72,18 @@ enum Command {
         jobs: usize,
     },
     /// Reproduce one of the paper's studies (table1: methods × F; table2: methods × NEE;
-    /// fig6, fig7, fig8: each method with its best F and NEE, one study with one folder)
-    /// at any scale of its budget: runs the sweep, then writes its report beside the
-    /// paper's numbers.
+    /// fig6, fig7, fig8: each method with its best F and NEE, one study with one folder;
+    /// car: Table 3 and Figure 9 in TORCS, with Inferno) at any scale of its budget: runs
+    /// the sweep, then writes its report beside the paper's numbers.
     Reproduce {
-        /// The study: table1, table2, fig6, fig7 or fig8.
+        /// The study: table1, table2, fig6, fig7, fig8 or car.
         study: Study,
-        /// Multiplies every run's budget (1.0 = the paper's 32·10⁶ episodes).
+        /// Multiplies every run's budget (1.0 = the paper's: 32·10⁶ episodes, 10⁶ for car).
         #[arg(long, default_value_t = 1.0)]
         scale: f64,
-        /// Runs per cell (the paper: 40).
-        #[arg(long, default_value_t = 40)]
-        replications: usize,
+        /// Runs per cell (default: the paper's, 40; 20 for car).
+        #[arg(long)]
+        replications: Option<usize>,
         /// The results folder (default: studies/<study>-scale<scale>, the study being
         /// table1, table2 or figures).
         #[arg(long)]
@@ -458,7 +458,7 @@ fn sweep_command(path: &Path, out: Option<PathBuf>, jobs: usize) -> Result<()> {
 fn reproduce_command(
     study: Study,
     scale: f64,
-    replications: usize,
+    replications: Option<usize>,
     out: Option<PathBuf>,
     jobs: usize,
     compare: Option<&str>,
@@ -467,11 +467,18 @@ fn reproduce_command(
         scale.is_finite() && scale > 0.0,
         "--scale must be a positive number (1.0 = the paper's budget)"
     );
+    let replications = replications.unwrap_or(study.replications());
     anyhow::ensure!(replications >= 1, "--replications must be at least 1");
     let out = out
         .unwrap_or_else(|| PathBuf::from("studies").join(format!("{}-scale{scale}", study.name())));
     let text = study.sweep(scale, replications);
     let sweep_path = out.join("sweep.toml");
+    if let Some((name, base)) = study.base_experiment() {
+        std::fs::create_dir_all(&out)
+            .with_context(|| format!("{}: cannot create", out.display()))?;
+        let path = out.join(name);
+        std::fs::write(&path, base).with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     let sweep = Sweep::load(&text, &sweep_path)?;
     sweep.prepare(&out)?;
     std::fs::write(&sweep_path, &text)
@@ -489,7 +496,77 @@ fn reproduce_command(
         done.runs,
         done.skipped
     );
+    if study == Study::Car {
+        let table3 = table3(&out, threads_or_cores(jobs))?;
+        let path = out.join("table3.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&table3)?)
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+    }
     report_command(&out, compare)
+}
+
+/// Table 3 in the same conditions: each cell's best run's controller and Inferno, raced
+/// from the 25 starts of `rone eval --seed 0`.
+fn table3(dir: &Path, threads: usize) -> Result<Table3> {
+    const EPISODES: usize = 25;
+    const SEED: u64 = 0;
+    let manifest = rone::sweep::Manifest::read(dir)?;
+    let performance = |run: &str| -> Option<f64> {
+        let text = std::fs::read_to_string(dir.join(run).join("summary.json")).ok()?;
+        serde_json::from_str::<serde_json::Value>(&text).ok()?["best_performance"].as_f64()
+    };
+    let evaluator = Evaluator::new(threads).context("cannot start the evaluation threads")?;
+    let mut rows = Vec::new();
+    // Inferno races the episodes the controllers raced.
+    let mut car = CarRacingConfig::default();
+    let mut cells: Vec<usize> = manifest.runs.iter().map(|r| r.cell).collect();
+    cells.dedup();
+    for cell in cells {
+        let best = manifest
+            .runs
+            .iter()
+            .filter(|r| r.cell == cell)
+            .filter_map(|r| Some((performance(&r.name)?, r)))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        let Some((performance, run)) = best else {
+            continue;
+        };
+        let (controller, problem) = ControllerFile::read(&dir.join(&run.name).join("best.json"))?;
+        if let ProblemConfig::CarRacing(config) = &problem {
+            car = config.clone();
+        }
+        let problem = problem.build();
+        let conditions = problem.variation_space().sample(
+            Sampling::Uniform,
+            &mut stream(SEED, "eval", 0),
+            EPISODES,
+        );
+        let returns = evaluator.evaluate(
+            problem.as_ref(),
+            &controller.body.encoding(),
+            &[controller.body.genotype()],
+            &conditions,
+        )?;
+        let name = run
+            .settings
+            .iter()
+            .find_map(|s| s.strip_prefix("algorithm.name="))
+            .map(|n| n.trim_matches('"'))
+            .unwrap_or_default();
+        rows.push(Table3Row {
+            method: Study::method_label(name).unwrap_or(name).to_string(),
+            run: run.name.clone(),
+            performance,
+            retest: rone::aggregation::mean(returns.row(0)),
+        });
+    }
+    let inferno = CarRacing::new(&car).inferno_baseline(EPISODES, SEED, Gears::Paper, threads)?;
+    Ok(Table3 {
+        seed: SEED,
+        episodes: EPISODES,
+        rows,
+        inferno: inferno.fitness,
+    })
 }
 
 fn report_command(dir: &Path, compare: Option<&str>) -> Result<()> {

@@ -21,7 +21,7 @@
 //! into the statistics.
 
 use crate::figures::{BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, png};
-use crate::reproduce::{PaperEntry, PaperTable, Study};
+use crate::reproduce::{PaperEntry, PaperTable, Study, TABLE3_INFERNO, Table3};
 use crate::stats::{CellSummary, Comparison, StatsError, pairwise};
 use rone::run::GenerationRecord;
 use rone::sweep::{Manifest, SweepError};
@@ -74,6 +74,8 @@ pub struct Report {
     pub alpha: f64,
     /// For a study of the paper: its table beside the measured one.
     pub paper: Option<BesideThePaper>,
+    /// For the car study: Table 3 in the same conditions (`table3.json`), if measured.
+    pub table3: Option<Table3>,
     /// The best performances of the cells with finished runs, as the box plot groups
     /// them.
     #[serde(skip)]
@@ -445,6 +447,9 @@ impl Report {
             .filter_map(|(row, runs)| curve(row.figure_label.clone(), runs))
             .collect();
         let paper = paper.map(|table| BesideThePaper::new(table, &rows, &comparisons));
+        let table3 = std::fs::read_to_string(dir.join("table3.json"))
+            .ok()
+            .and_then(|text| serde_json::from_str(&text).ok());
         Ok(Report {
             format: "rone-report/1",
             comparisons,
@@ -452,6 +457,7 @@ impl Report {
             rows,
             alpha: ALPHA,
             paper,
+            table3,
             performances,
             curves,
         })
@@ -540,6 +546,32 @@ impl Report {
                     measured
                 );
             }
+        }
+        if let (Some(t), Some(paper)) = (&self.table3, &self.paper) {
+            let _ = writeln!(
+                md,
+                "\n## Table 3 in the same conditions\n\nEach method's best controller (its \
+                 run with the best performance) and Inferno, raced from the same {} starts \
+                 (those of `rone eval --seed {}`): mean fitness, beside the paper's.\n\n\
+                 | driver | the paper | measured, same starts | its run's performance | run |\n\
+                 |---|---|---|---|---|",
+                t.episodes, t.seed
+            );
+            for cell in &paper.cells {
+                let _ = match t.rows.iter().find(|r| r.method == cell.method) {
+                    Some(r) => writeln!(
+                        md,
+                        "| {} | {:.3} | {:.3} | {:.3} | {} |",
+                        r.method, cell.paper, r.retest, r.performance, r.run
+                    ),
+                    None => writeln!(md, "| {} | {:.3} | – | – | – |", cell.method, cell.paper),
+                };
+            }
+            let _ = writeln!(
+                md,
+                "| Inferno | {TABLE3_INFERNO:.3} | {:.3} | – | – |",
+                t.inferno
+            );
         }
         let missing: Vec<&String> = self.rows.iter().flat_map(|r| &r.missing).collect();
         if !missing.is_empty() {

@@ -12,8 +12,14 @@
 //!   new. The paper's means for these cells are in its Tables 1 and 2, and its text
 //!   states which pairs of methods differ (Mann-Whitney U, Bonferroni, p < 0.05).
 //!
+//! - Table 3 and Figure 9 (`car`): car racing in TORCS 1.3.7, the five methods with
+//!   NEE 3, NVE 25, F 0.05, 10⁶ episodes per run, 20 replications; `rone reproduce car`
+//!   then re-tests each method's best controller and Inferno on one set of starts
+//!   (`table3.json`), which the report sets beside the paper's Table 3.
+//!
 //! `--scale` multiplies the budget and nothing else; the controller is the paper's
-//! fully recurrent 3-10-1 network, each method with its reference defaults.
+//! fully recurrent 3-10-1 network (12-10-2 for the car), each method with its
+//! reference defaults.
 
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +33,9 @@ pub enum Study {
     Table2,
     /// Figures 6, 7 and 8: each method with its best combination of F and NEE.
     Figures,
+    /// Table 3 and Figure 9: car racing in TORCS, each method's best controller
+    /// against Inferno.
+    Car,
 }
 
 /// The methods in the paper's row order: (label, `algorithm.name`).
@@ -38,11 +47,26 @@ const METHODS: [(&str, &str); 5] = [
     ("NEAT", "neat"),
 ];
 
-/// The paper's full budget per run, in episodes.
-pub const PAPER_BUDGET: f64 = 32e6;
+/// Table 3: the performance of each method's best car controller (rows in the order of
+/// [`METHODS`]).
+const TABLE3: [f64; 5] = [4860.633, 5078.018, 5047.128, 4918.661, 4581.371];
 
-/// The settings every run of every study shares besides its budget.
-const COMMON: [&str; 1] = ["method.nve=500"];
+/// Table 3's Inferno.
+pub const TABLE3_INFERNO: f64 = 4658.589;
+
+/// The paper's car-racing settings (its section 4.2) as the base experiment of the
+/// car study; the sweep sets the budget, seed and algorithm.
+const CAR_EXPERIMENT: &str =
+    "# rone reproduce car: the paper's car-racing settings (its section 4.2).
+[problem]
+name = \"car-racing\"
+
+[method]
+nee = 3
+nve = 25
+frequency = 0.05
+test_episodes = 25
+";
 
 /// One measured cell the paper reports: its settings and the paper's mean performance.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -159,15 +183,66 @@ fn paper_mean(m: usize, frequency: &str, nee: &str) -> Option<f64> {
     }
 }
 
+/// Table 3 in the same conditions, as `rone reproduce car` measures it into
+/// `table3.json`: each method's best controller (the run with the best performance) and
+/// Inferno, raced from one set of starts (those of `rone eval --seed`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Table3 {
+    /// The seed of the starts.
+    pub seed: u64,
+    /// Episodes each.
+    pub episodes: usize,
+    /// One row per method with a finished run, in the paper's order.
+    pub rows: Vec<Table3Row>,
+    /// Inferno's mean fitness on the same starts.
+    pub inferno: f64,
+}
+
+/// One method's best controller in [`Table3`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Table3Row {
+    /// The method's label.
+    pub method: String,
+    /// The run it comes from.
+    pub run: String,
+    /// Its performance in its run (on the run's post-evaluation starts).
+    pub performance: f64,
+    /// Its mean fitness on the common starts.
+    pub retest: f64,
+}
+
 impl Study {
     /// Every study by its names on the command line.
-    pub const ALL: [(&'static str, Study); 5] = [
+    pub const ALL: [(&'static str, Study); 6] = [
         ("table1", Study::Table1),
         ("table2", Study::Table2),
         ("fig6", Study::Figures),
         ("fig7", Study::Figures),
         ("fig8", Study::Figures),
+        ("car", Study::Car),
     ];
+
+    /// The paper's budget per run, in episodes.
+    pub fn budget(self) -> f64 {
+        match self {
+            Study::Car => 1e6,
+            _ => 32e6,
+        }
+    }
+
+    /// The paper's replications per cell.
+    pub fn replications(self) -> usize {
+        match self {
+            Study::Car => 20,
+            _ => 40,
+        }
+    }
+
+    /// The base experiment of the study's sweep, (file name, text), if not the
+    /// embedded default.
+    pub fn base_experiment(self) -> Option<(&'static str, &'static str)> {
+        (self == Study::Car).then_some(("car.toml", CAR_EXPERIMENT))
+    }
 
     /// The paper's numbers for the study (spec: method.md).
     pub fn paper(self) -> PaperTable {
@@ -177,7 +252,7 @@ impl Study {
                 let group = match self {
                     Study::Table1 => format!("F {frequency}"),
                     Study::Table2 => format!("NEE {nee}"),
-                    Study::Figures => String::new(),
+                    Study::Figures | Study::Car => String::new(),
                 };
                 PaperEntry {
                     method: label,
@@ -192,6 +267,14 @@ impl Study {
                 Study::Table1 => TABLE1.0.iter().map(|&f| entry(f, f, "20")).collect(),
                 Study::Table2 => TABLE2.0.iter().map(|&n| entry(n, "1.0", n)).collect(),
                 Study::Figures => vec![entry("best combination", BEST[m].0, BEST[m].1)],
+                Study::Car => vec![PaperEntry {
+                    method: label,
+                    label: label.to_string(),
+                    group: String::new(),
+                    column: "best controller",
+                    settings: vec![format!("algorithm.name={name:?}")],
+                    paper: TABLE3[m],
+                }],
             }
         };
         let (column_title, columns, claims) = match self {
@@ -204,6 +287,11 @@ impl Study {
                     .iter()
                     .map(|&(a, b, better)| PaperClaim { a, b, better })
                     .collect(),
+            ),
+            Study::Car => (
+                "the mean of its runs' best performances (the paper's column: its best controller)",
+                vec!["best controller"],
+                Vec::new(),
             ),
         };
         PaperTable {
@@ -222,10 +310,14 @@ impl Study {
     /// The sweep file of the study with the budget scaled by `scale` and `replications`
     /// runs per cell: every cell of the paper's table, row by row.
     pub fn sweep(self, scale: f64, replications: usize) -> String {
-        let budget = (PAPER_BUDGET * scale).round() as u64;
+        let budget = (self.budget() * scale).round() as u64;
+        let experiment = self.base_experiment().map_or(String::new(), |(name, _)| {
+            format!("experiment = {name:?}\n")
+        });
         let mut text = format!(
             "# rone reproduce {study}: the paper's {title} at {scale} of its budget.\n\
-             replications = {replications}\nseed = 1\n\n[set]\n\"method.budget\" = {budget}\n",
+             {experiment}replications = {replications}\nseed = 1\n\n[set]\n\
+             \"method.budget\" = {budget}\n",
             study = self.name(),
             title = self.title(),
         );
@@ -233,7 +325,9 @@ impl Study {
             let (key, value) = setting.split_once('=').expect("a setting is key=value");
             format!("\"{key}\" = {value}\n")
         };
-        COMMON.iter().for_each(|s| text.push_str(&quoted(s)));
+        if self != Study::Car {
+            text.push_str("\"method.nve\" = 500\n");
+        }
         for (_, entries) in self.paper().rows {
             for entry in entries {
                 text.push_str("\n[[cells]]\n");
@@ -246,12 +340,21 @@ impl Study {
         text
     }
 
-    /// The study's name: `table1`, `table2` or `figures`.
+    /// The method label of `algorithm.name` `name`.
+    pub fn method_label(name: &str) -> Option<&'static str> {
+        METHODS
+            .iter()
+            .find(|(_, n)| *n == name)
+            .map(|(label, _)| *label)
+    }
+
+    /// The study's name: `table1`, `table2`, `figures` or `car`.
     pub fn name(self) -> &'static str {
         match self {
             Study::Table1 => "table1",
             Study::Table2 => "table2",
             Study::Figures => "figures",
+            Study::Car => "car",
         }
     }
 
@@ -261,6 +364,7 @@ impl Study {
             Study::Table1 => "Table 1",
             Study::Table2 => "Table 2",
             Study::Figures => "Figures 6, 7 and 8",
+            Study::Car => "Table 3 and Figure 9",
         }
     }
 }
@@ -336,8 +440,28 @@ mod tests {
     }
 
     #[test]
+    fn the_car_study_runs_the_five_methods_on_the_papers_car_settings() {
+        let dir = tempfile::tempdir().unwrap();
+        let (name, base) = Study::Car.base_experiment().unwrap();
+        std::fs::write(dir.path().join(name), base).unwrap();
+        let text = Study::Car.sweep(0.01, Study::Car.replications());
+        let sweep = Sweep::load(&text, &dir.path().join("sweep.toml")).unwrap();
+        assert_eq!(sweep.runs.len(), 5 * 20);
+        for (_, e) in &sweep.runs {
+            assert_eq!((e.budget, e.nee, e.nve, e.frequency), (10_000, 3, 25, 0.05));
+            assert_eq!(e.test_episodes, 25);
+            let problem = serde_json::to_value(&e.file.problem).unwrap();
+            assert_eq!(problem["name"], "car-racing");
+        }
+        let table = Study::Car.paper();
+        assert_eq!(table.rows[1].1[0].paper, 5078.018);
+        assert_eq!(Study::method_label("cmaes"), Some("CMA-ES"));
+        assert_eq!("car".parse::<Study>(), Ok(Study::Car));
+    }
+
+    #[test]
     fn the_papers_numbers_are_where_the_paper_prints_them() {
-        for study in [Study::Table1, Study::Table2, Study::Figures] {
+        for study in [Study::Table1, Study::Table2, Study::Figures, Study::Car] {
             let table = study.paper();
             assert_eq!(table.rows.len(), 5);
             assert!(table.rows.iter().all(|r| r.1.len() == table.columns.len()));

@@ -175,3 +175,43 @@ fn the_figures_study_checks_the_papers_findings() {
         }
     }
 }
+
+/// The car study's report: Table 3 beside the paper's, from `table3.json` (here on a
+/// double-pole sweep, the report reads only the files).
+#[test]
+fn the_car_study_reports_table3_in_the_same_conditions() {
+    use rone_report::reproduce::{Table3, Table3Row};
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = Sweep::load(SWEEP, Path::new("car.toml")).unwrap();
+    sweep.run(dir.path(), 2).unwrap();
+    std::fs::write(dir.path().join("study.json"), r#"{"study": "car"}"#).unwrap();
+    let table3 = Table3 {
+        seed: 0,
+        episodes: 25,
+        rows: vec![Table3Row {
+            method: "xNES".into(),
+            run: "c000-r01".into(),
+            performance: 5100.5,
+            retest: 5012.25,
+        }],
+        inferno: 4904.8,
+    };
+    std::fs::write(
+        dir.path().join("table3.json"),
+        serde_json::to_string(&table3).unwrap(),
+    )
+    .unwrap();
+    let report = Report::of(dir.path(), None).unwrap();
+    assert_eq!(report.table3, Some(table3));
+    let md = report.markdown();
+    assert!(
+        md.contains("| xNES | 5047.128 | 5012.250 | 5100.500 | c000-r01 |"),
+        "{md}"
+    );
+    assert!(md.contains("| CMA-ES | 5078.018 | – | – | – |"), "{md}");
+    assert!(
+        md.contains("| Inferno | 4658.589 | 4904.800 | – | – |"),
+        "{md}"
+    );
+    assert_eq!(report.rows[0].label, "xNES");
+}
