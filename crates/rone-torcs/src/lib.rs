@@ -44,10 +44,9 @@ use std::sync::Mutex;
 const INFERNO_INDEX: c_int = 4;
 /// Inferno's fuel use per metre (its `MyCar::MAX_FUEL_PER_METER`), l/m.
 const INFERNO_FUEL_PER_METRE: f64 = 0.0008;
-/// Damage above which TORCS eliminates a car.
-const DAMAGE_LIMIT: f64 = 10_000.0;
-/// A lap longer than this (s) gets a car eliminated.
-const LAP_TIME_LIMIT: f64 = 290.0;
+/// A lap longer than this plus a tenth of a second per metre of the track gets a car
+/// eliminated (TORCS 1.3.7's race engine).
+const LAP_TIME_ALLOWANCE: f64 = 84.5;
 
 /// One episode in progress.
 struct Episode {
@@ -515,9 +514,9 @@ fn finish(episode: &mut Episode, ending: Ending) -> Result<(), String> {
 
 /// The record of an episode the race ended before its steps were done.
 fn finish_early(episode: &mut Episode) -> Result<(), String> {
-    let ending = if episode.damage > DAMAGE_LIMIT {
+    let ending = if episode.damage > f64::from(episode.spec.max_damage) {
         Ending::Damage
-    } else if episode.lap_time > LAP_TIME_LIMIT {
+    } else if episode.lap_time >= LAP_TIME_ALLOWANCE + episode.track_length / 10.0 - 0.1 {
         Ending::LapTime
     } else {
         Ending::RaceEnded

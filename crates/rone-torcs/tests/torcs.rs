@@ -167,3 +167,48 @@ fn a_tiny_evolution_improves_on_its_first_generation() {
     assert!(summary.generations >= 10, "{}", summary.generations);
     assert!(summary.best_performance > first, "{generations:?}");
 }
+
+/// A perceptron with constant outputs: steering `steer`, pedal `pedal` (tanh values).
+fn constant_driver(steer: f64, pedal: f64) -> ControllerBody {
+    let ControllerBody::Network(mut c) = centre_line_driver() else {
+        unreachable!("a network")
+    };
+    c.parameters.iter_mut().for_each(|p| *p = 0.0);
+    c.parameters[0] = steer.atanh();
+    c.parameters[1] = pedal.atanh();
+    ControllerBody::Network(c)
+}
+
+#[test]
+fn eliminated_cars_keep_their_real_partial_scores() {
+    let Some(_) = torcs() else { return };
+    // Braking on the grid for 320 s: TORCS eliminates a car whose lap lasts too long.
+    let problem = CarRacing::new(&CarRacingConfig {
+        episode_steps: 160_000,
+        ..CarRacingConfig::default()
+    });
+    let spec = problem.spec(Driver::Controller, Some(constant_driver(0.0, -0.99)), 300.0);
+    let record = problem.run(&spec).unwrap();
+    eprintln!("{record:?}");
+    assert_eq!(record.ending, Ending::LapTime, "{record:?}");
+    assert!(
+        record.steps < 160_000 && record.distance.abs() < 1.0,
+        "{record:?}"
+    );
+    // Full throttle, nearly straight on: into the walls, again and again, until the
+    // damage passes the limit (here 2,000 for a short test).
+    let problem = CarRacing::new(&CarRacingConfig {
+        episode_steps: 160_000,
+        max_damage: 2_000,
+        ..CarRacingConfig::default()
+    });
+    let spec = problem.spec(Driver::Controller, Some(constant_driver(0.1, 0.99)), 0.0);
+    let record = problem.run(&spec).unwrap();
+    eprintln!("{record:?}");
+    assert_eq!(record.ending, Ending::Damage, "{record:?}");
+    assert!(
+        record.damage > 2_000.0 && record.steps < 145_000,
+        "{record:?}"
+    );
+    assert!(record.distance > 10.0, "{record:?}");
+}

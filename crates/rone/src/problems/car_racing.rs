@@ -125,6 +125,9 @@ pub struct CarRacingConfig {
     pub setup: CarSetup,
     /// The off-track factor (`squared-fraction`, the default, or `as-printed`).
     pub off_track_penalty: OffTrackPenalty,
+    /// Damage above which TORCS eliminates the car, ending the episode (10,000, TORCS's
+    /// default; the race file's `maximum dammage`).
+    pub max_damage: u32,
 }
 
 impl Default for CarRacingConfig {
@@ -134,6 +137,7 @@ impl Default for CarRacingConfig {
             timeout: 60.0,
             setup: CarSetup::Inferno,
             off_track_penalty: OffTrackPenalty::SquaredFraction,
+            max_damage: 10_000,
         }
     }
 }
@@ -143,6 +147,13 @@ impl CarRacingConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String, &'static str)> {
         if self.episode_steps == 0 {
             return Err(("episode_steps", "0".into(), "at least 1 physics step"));
+        }
+        if self.max_damage == 0 {
+            return Err((
+                "max_damage",
+                "0".into(),
+                "at least 1 (TORCS reads 0 as no limit)",
+            ));
         }
         if !(self.timeout.is_finite() && self.timeout > 0.0) {
             return Err((
@@ -173,6 +184,8 @@ pub struct EpisodeSpec {
     pub setup: CarSetup,
     /// The gear rule.
     pub gears: Gears,
+    /// Damage above which TORCS eliminates the car.
+    pub max_damage: u32,
     /// TORCS's library folder, where Inferno's module is (set by [`Torcs::episode`]).
     pub torcs_libdir: PathBuf,
     /// Where the module writes its [`EpisodeRecord`] (set by [`Torcs::episode`]).
@@ -189,7 +202,8 @@ pub enum Ending {
     Time,
     /// TORCS eliminated the car for damage.
     Damage,
-    /// TORCS eliminated the car for taking too long over a lap.
+    /// TORCS eliminated the car for taking too long over a lap (84.5 s plus a tenth of
+    /// a second per metre of the track: 290.3 s here).
     LapTime,
     /// The race ended otherwise before the episode's end.
     RaceEnded,
@@ -568,6 +582,7 @@ fn race_file(spec: &EpisodeSpec) -> String {
       <attnum name="initial height" val="0.2"/>
     </section>
     <attnum name="laps" val="{laps}"/>
+    <attnum name="maximum dammage" val="{max_damage}"/>
   </section>
   <section name="Drivers">
     <attnum name="maximum number" val="1"/>
@@ -579,6 +594,7 @@ fn race_file(spec: &EpisodeSpec) -> String {
 </params>
 "#,
         start = spec.start,
+        max_damage = spec.max_damage,
     )
 }
 
@@ -629,6 +645,7 @@ impl CarRacing {
             start,
             setup: self.config.setup,
             gears: Gears::Paper,
+            max_damage: self.config.max_damage,
             torcs_libdir: PathBuf::new(),
             result: PathBuf::new(),
             trace: None,
