@@ -854,6 +854,37 @@ mod tests {
     }
 
     #[test]
+    fn bad_car_keys_are_refused_with_the_key() {
+        let load = |problem: &str| {
+            crate::config::Experiment::load(
+                &format!("[problem]\nname = \"car-racing\"\n{problem}\n"),
+                "car.toml",
+                &[],
+            )
+        };
+        let e = load("episode_step = 5").unwrap_err().to_string();
+        assert!(e.contains("car.toml") && e.contains("episode_step"), "{e}");
+        let e = load("max_damage = 0").unwrap_err().to_string();
+        assert!(
+            e.contains("problem.max_damage") && e.contains("at least 1"),
+            "{e}"
+        );
+        let e = load("timeout = -1.0").unwrap_err().to_string();
+        assert!(e.contains("problem.timeout"), "{e}");
+        let e = load("setup = \"fast\"").unwrap_err().to_string();
+        assert!(e.contains("setup") && e.contains("inferno"), "{e}");
+        let e = load("off_track_penalty = \"none\"")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("squared-fraction"), "{e}");
+        let experiment = load("episode_steps = 1000").unwrap();
+        assert_eq!(
+            (experiment.encoding.inputs(), experiment.encoding.outputs()),
+            (12, 2)
+        );
+    }
+
+    #[test]
     fn the_race_file_has_the_start_and_enough_laps() {
         let problem = CarRacing::new(&CarRacingConfig::default());
         let spec = problem.spec(Driver::Inferno, None, 812.5);
