@@ -17,6 +17,7 @@ use crate::aggregation::Aggregation;
 use crate::problems::Problem;
 use crate::problems::car_racing::{CarRacing, CarRacingConfig};
 use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
+use crate::problems::swarm::{SwarmConfig, SwarmForaging};
 use crate::search::{Encoding, NeatSpec, Search};
 use crate::seed::stream;
 use crate::variation::Sampling;
@@ -71,6 +72,8 @@ pub enum ProblemConfig {
     DoublePole(DoublePoleConfig),
     /// Car racing in TORCS (`car-racing`).
     CarRacing(CarRacingConfig),
+    /// Swarm foraging (`swarm-foraging`).
+    SwarmForaging(SwarmConfig),
 }
 
 impl Default for ProblemConfig {
@@ -91,11 +94,14 @@ impl ProblemConfig {
             "car-racing" => Ok(ProblemConfig::CarRacing(deserialize_section(
                 body, "problem.", origin,
             )?)),
+            "swarm-foraging" => Ok(ProblemConfig::SwarmForaging(deserialize_section(
+                body, "problem.", origin,
+            )?)),
             other => Err(ConfigError::Invalid {
                 origin: origin.into(),
                 key: "problem.name".into(),
                 value: format!("{other:?}"),
-                expected: "double-pole or car-racing".into(),
+                expected: "double-pole, car-racing or swarm-foraging".into(),
             }),
         }
     }
@@ -105,6 +111,7 @@ impl ProblemConfig {
         match self {
             ProblemConfig::DoublePole(c) => ProblemConfig::DoublePole(c.resolved()),
             ProblemConfig::CarRacing(c) => ProblemConfig::CarRacing(c.clone()),
+            ProblemConfig::SwarmForaging(c) => ProblemConfig::SwarmForaging(c.clone()),
         }
     }
 
@@ -113,6 +120,7 @@ impl ProblemConfig {
         match self {
             ProblemConfig::DoublePole(c) => Box::new(DoublePole::new(c)),
             ProblemConfig::CarRacing(c) => Box::new(CarRacing::new(c)),
+            ProblemConfig::SwarmForaging(c) => Box::new(SwarmForaging::new(c)),
         }
     }
 
@@ -124,6 +132,7 @@ impl ProblemConfig {
                 ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))
             }
             ProblemConfig::CarRacing(_) => ProblemConfig::CarRacing(CarRacingConfig::default()),
+            ProblemConfig::SwarmForaging(_) => ProblemConfig::SwarmForaging(SwarmConfig::default()),
         };
         let object = |config: &ProblemConfig| match serde_json::to_value(config) {
             Ok(serde_json::Value::Object(map)) => map,
@@ -138,15 +147,19 @@ impl ProblemConfig {
     }
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let owned = |(key, value, expected): (&'static str, String, &str)| {
+            (key, value, expected.to_string())
+        };
         match self {
-            ProblemConfig::DoublePole(c) => c.validate(),
-            ProblemConfig::CarRacing(c) => c.validate(),
+            ProblemConfig::DoublePole(c) => c.validate().map_err(owned),
+            ProblemConfig::CarRacing(c) => c.validate().map_err(owned),
+            ProblemConfig::SwarmForaging(c) => c.validate(),
         }
         .map_err(|(key, value, expected)| ConfigError::Invalid {
             origin: origin.into(),
             key: format!("problem.{key}"),
             value,
-            expected: expected.into(),
+            expected,
         })
     }
 }

@@ -26,8 +26,9 @@
 //! Ground: two sensors under the body, 0.1 m ahead of the centre and 0.08 m to each
 //! side.
 //!
-//! Only robots near enough to matter get the exact geometry: infrared tests a robot
-//! only if its centre is within 2r + 0.1 m.
+//! Only what can matter gets the exact geometry: infrared tests a wall only when the
+//! robot is within r + 0.1 m of one and a robot only if its centre is within 2r + 0.1 m,
+//! and the camera skips robots behind the observer.
 
 use super::world::World;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
@@ -75,24 +76,43 @@ fn ray_to_circle(o: (f64, f64), u: (f64, f64), c: (f64, f64), r: f64) -> Option<
     (t >= 0.0).then_some(t).or_else(|| (q < 0.0).then_some(0.0))
 }
 
+/// Cosine and sine of each infrared sensor's angle from the heading.
+fn sensor_directions() -> &'static [(f64, f64); 36] {
+    static DIRECTIONS: std::sync::OnceLock<[(f64, f64); 36]> = std::sync::OnceLock::new();
+    DIRECTIONS.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let a = (-15.0 + 10.0 * k as f64).to_radians();
+            (a.cos(), a.sin())
+        })
+    })
+}
+
 /// The 36 infrared activations of robot `i`.
 pub fn infrared(world: &World, i: usize) -> [f64; 36] {
     let me = world.robots[i];
     let r = world.params.robot_radius;
+    let side = world.params.arena;
     let cull = 2.0 * r + IR_RANGE;
+    // Walls and robots that can be within range of the body at all.
+    let near_wall = me.x.min(me.y).min(side - me.x).min(side - me.y) < r + IR_RANGE;
+    let (hc, hs) = (me.heading.cos(), me.heading.sin());
     let mut out = [0.0; 36];
-    for (k, value) in out.iter_mut().enumerate() {
-        let angle = me.heading + (-15.0 + 10.0 * k as f64).to_radians();
-        let u = (angle.cos(), angle.sin());
+    let near = world.robots.iter().enumerate().filter(|&(j, other)| {
+        j != i && (other.x - me.x).abs() < cull && (other.y - me.y).abs() < cull
+    });
+    if !near_wall && near.clone().next().is_none() {
+        return out;
+    }
+    for (value, &(c, s)) in out.iter_mut().zip(sensor_directions()) {
+        let u = (hc * c - hs * s, hs * c + hc * s);
         let o = (me.x + r * u.0, me.y + r * u.1);
-        let mut nearest = ray_to_walls(world.params.arena, o, u);
-        for (j, other) in world.robots.iter().enumerate() {
-            let (dx, dy) = (other.x - me.x, other.y - me.y);
-            if j != i
-                && dx.abs() < cull
-                && dy.abs() < cull
-                && let Some(t) = ray_to_circle(o, u, (other.x, other.y), r)
-            {
+        let mut nearest = if near_wall {
+            ray_to_walls(side, o, u)
+        } else {
+            f64::INFINITY
+        };
+        for (_, other) in near.clone() {
+            if let Some(t) = ray_to_circle(o, u, (other.x, other.y), r) {
                 nearest = nearest.min(t);
             }
         }
@@ -155,6 +175,11 @@ pub fn camera(world: &World, i: usize, scratch: &mut Scratch) -> [f64; 4] {
             continue;
         }
         let (dx, dy) = (other.x - me.x, other.y - me.y);
+        // A robot behind (more than 90° off the heading, at least 2r away, so at most
+        // 30° wide) cannot reach the front ±45° sectors.
+        if dx * me.heading.cos() + dy * me.heading.sin() < 0.0 {
+            continue;
+        }
         let distance = dx.hypot(dy);
         if distance <= r {
             continue;
