@@ -64,6 +64,30 @@ pub enum ConfigError {
     },
 }
 
+/// The range a number of a `[problem]` section must be in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Allowed {
+    /// Finite and above 0.
+    Positive,
+    /// Finite and at least 0.
+    NonNegative,
+}
+
+/// The first of `values` (key, value) outside `allowed`: (key, value, what is allowed).
+pub fn first_outside(
+    values: &[(&'static str, f64)],
+    allowed: Allowed,
+) -> Result<(), (&'static str, String, &'static str)> {
+    let (ok, expected): (fn(f64) -> bool, _) = match allowed {
+        Allowed::Positive => (|v| v.is_finite() && v > 0.0, "a positive number"),
+        Allowed::NonNegative => (|v| v.is_finite() && v >= 0.0, "a number ≥ 0"),
+    };
+    match values.iter().find(|(_, v)| !ok(*v)) {
+        Some(&(key, value)) => Err((key, value.to_string(), expected)),
+        None => Ok(()),
+    }
+}
+
 /// The `[problem]` section, chosen by `problem.name`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "name", rename_all = "kebab-case")]

@@ -27,6 +27,7 @@
 //! `|θ| > 0.628329` rad (36°); each step scores 1, the failing step 0, and the episode's
 //! score is the balanced steps over the maximum.
 
+use crate::config::{Allowed, first_outside};
 use crate::net::Controller;
 use crate::problems::{Candidate, EpisodeError, Problem, episode_by_episode};
 use crate::variation::{Conditions, Parameter, VariationSpace};
@@ -164,11 +165,7 @@ impl DoublePoleConfig {
             ("track_limit", r.track_limit),
             ("angle_limit", r.angle_limit),
         ];
-        for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err((key, value.to_string(), "a positive number"));
-            }
-        }
+        first_outside(&positive, Allowed::Positive)?;
         let non_negative = [
             ("hinge_friction", r.hinge_friction),
             ("force", r.force),
@@ -179,11 +176,7 @@ impl DoublePoleConfig {
             ("theta2_range", r.theta2_range),
             ("theta2_dot_range", r.theta2_dot_range),
         ];
-        for (key, value) in non_negative {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err((key, value.to_string(), "a number ≥ 0"));
-            }
-        }
+        first_outside(&non_negative, Allowed::NonNegative)?;
         if !r.gravity.is_finite() {
             return Err((
                 "gravity",

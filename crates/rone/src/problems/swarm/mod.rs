@@ -8,6 +8,7 @@
 pub mod senses;
 pub mod world;
 
+use crate::config::{Allowed, first_outside};
 use crate::net::Controller;
 use crate::problems::{Candidate, EpisodeError, Problem};
 use crate::seed::stream;
@@ -100,19 +101,15 @@ impl SwarmConfig {
             ("axle", self.axle),
             ("top_speed", self.top_speed),
         ];
-        for (key, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err((key, value.to_string(), "a positive number".into()));
-            }
-        }
-        for (key, value) in [
+        let owned = |(key, value, expected): (&'static str, String, &str)| {
+            (key, value, expected.to_string())
+        };
+        first_outside(&positive, Allowed::Positive).map_err(owned)?;
+        let non_negative = [
             ("nest_margin", self.nest_margin),
             ("start_square", self.start_square),
-        ] {
-            if !(value.is_finite() && value >= 0.0) {
-                return Err((key, value.to_string(), "a number ≥ 0".into()));
-            }
-        }
+        ];
+        first_outside(&non_negative, Allowed::NonNegative).map_err(owned)?;
         if self.robots == 0 {
             return Err(("robots", "0".into(), "at least 1 robot".into()));
         }
