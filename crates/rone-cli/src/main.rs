@@ -73,15 +73,16 @@ enum Command {
     },
     /// Reproduce one of the paper's studies (table1: methods × F; table2: methods × NEE;
     /// fig6, fig7, fig8: each method with its best F and NEE, one study with one folder;
-    /// car: Table 3 and Figure 9 in TORCS, with Inferno) at any scale of its budget: runs
-    /// the sweep, then writes its report beside the paper's numbers.
+    /// car: Table 3 and Figure 9 in TORCS, with Inferno; swarm: Figure 10) at any scale of
+    /// its budget: runs the sweep, then writes its report beside the paper's numbers.
     Reproduce {
-        /// The study: table1, table2, fig6, fig7, fig8 or car.
+        /// The study: table1, table2, fig6, fig7, fig8, car or swarm.
         study: Study,
-        /// Multiplies every run's budget (1.0 = the paper's: 32·10⁶ episodes, 10⁶ for car).
+        /// Multiplies every run's budget (1.0 = the paper's: 32·10⁶ episodes, 10⁶ for
+        /// car, 1.5·10⁶ for swarm).
         #[arg(long, default_value_t = 1.0)]
         scale: f64,
-        /// Runs per cell (default: the paper's, 40; 20 for car).
+        /// Runs per cell (default: the paper's, 40; 20 for car, 30 for swarm).
         #[arg(long)]
         replications: Option<usize>,
         /// The results folder (default: studies/<study>-scale<scale>, the study being

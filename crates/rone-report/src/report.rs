@@ -126,8 +126,8 @@ pub struct PaperCell {
     pub method: &'static str,
     /// The column's value.
     pub column: &'static str,
-    /// The paper's mean performance.
-    pub paper: f64,
+    /// The paper's mean performance (none where it gives only a figure).
+    pub paper: Option<f64>,
     /// The measured best performance (none if no run of the cell finished).
     pub measured: Option<CellSummary>,
 }
@@ -325,6 +325,11 @@ fn label(settings: &[String]) -> String {
     }
 }
 
+/// A number of the paper with 3 decimals, or "–" where it gives none.
+fn number(value: Option<f64>) -> String {
+    value.map_or("–".into(), |v| format!("{v:.3}"))
+}
+
 /// The key of a setting `key=value`.
 fn key_of(setting: &str) -> &str {
     setting.split_once('=').map_or(setting, |(k, _)| k)
@@ -507,8 +512,8 @@ impl Report {
                 let cells: Vec<String> = row
                     .iter()
                     .map(|c| match &c.measured {
-                        Some(m) => format!("{:.3} ({}) / {:.3}", m.mean, m.n, c.paper),
-                        None => format!("– / {:.3}", c.paper),
+                        Some(m) => format!("{:.3} ({}) / {}", m.mean, m.n, number(c.paper)),
+                        None => format!("– / {}", number(c.paper)),
                     })
                     .collect();
                 let _ = writeln!(md, "| {} | {} |", row[0].method, cells.join(" | "));
@@ -561,10 +566,19 @@ impl Report {
                 let _ = match t.rows.iter().find(|r| r.method == cell.method) {
                     Some(r) => writeln!(
                         md,
-                        "| {} | {:.3} | {:.3} | {:.3} | {} |",
-                        r.method, cell.paper, r.retest, r.performance, r.run
+                        "| {} | {} | {:.3} | {:.3} | {} |",
+                        r.method,
+                        number(cell.paper),
+                        r.retest,
+                        r.performance,
+                        r.run
                     ),
-                    None => writeln!(md, "| {} | {:.3} | – | – | – |", cell.method, cell.paper),
+                    None => writeln!(
+                        md,
+                        "| {} | {} | – | – | – |",
+                        cell.method,
+                        number(cell.paper)
+                    ),
                 };
             }
             let _ = writeln!(

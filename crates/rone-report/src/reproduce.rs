@@ -17,9 +17,13 @@
 //!   then re-tests each method's best controller and Inferno on one set of starts
 //!   (`table3.json`), which the report sets beside the paper's Table 3.
 //!
+//! - Figure 10 (`swarm`): swarm foraging, the five methods with NEE 6, NVE 20, F 0.05,
+//!   1.5·10⁶ episodes per run, 30 replications; the paper gives its results only as a
+//!   box plot, and states that CMA-ES, xNES and sNES beat SSS and NEAT.
+//!
 //! `--scale` multiplies the budget and nothing else; the controller is the paper's
-//! fully recurrent 3-10-1 network (12-10-2 for the car), each method with its
-//! reference defaults.
+//! fully recurrent 3-10-1 network (12-10-2 for the car, 15-10-4 for the swarm), each
+//! method with its reference defaults.
 
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +40,8 @@ pub enum Study {
     /// Table 3 and Figure 9: car racing in TORCS, each method's best controller
     /// against Inferno.
     Car,
+    /// Figure 10: swarm foraging, the five methods.
+    Swarm,
 }
 
 /// The methods in the paper's row order: (label, `algorithm.name`).
@@ -82,8 +88,8 @@ pub struct PaperEntry {
     pub column: &'static str,
     /// The cell's settings, `section.key=value` as a sweep writes them.
     pub settings: Vec<String>,
-    /// The paper's mean performance.
-    pub paper: f64,
+    /// The paper's mean performance (none where the paper gives only a figure).
+    pub paper: Option<f64>,
 }
 
 /// A pair of methods the paper compares, and what it found.
@@ -163,6 +169,31 @@ const FIGURE6_CLAIMS: [(&str, &str, Option<&str>); 10] = [
     ("sNES", "NEAT", Some("sNES")),
 ];
 
+/// Figure 10's findings (the paper's section 4.3): CMA-ES, xNES and sNES beat SSS and
+/// NEAT (the paper states no other pair).
+const FIGURE10_CLAIMS: [(&str, &str, Option<&str>); 6] = [
+    ("SSS", "CMA-ES", Some("CMA-ES")),
+    ("SSS", "xNES", Some("xNES")),
+    ("SSS", "sNES", Some("sNES")),
+    ("CMA-ES", "NEAT", Some("CMA-ES")),
+    ("xNES", "NEAT", Some("xNES")),
+    ("sNES", "NEAT", Some("sNES")),
+];
+
+/// The paper's swarm settings (its section 4.3) as the base experiment of the swarm
+/// study; the sweep sets the budget, seed and algorithm.
+const SWARM_EXPERIMENT: &str =
+    "# rone reproduce swarm: the paper's swarm-foraging settings (its section 4.3).
+[problem]
+name = \"swarm-foraging\"
+
+[method]
+nee = 6
+nve = 20
+frequency = 0.05
+test_episodes = 100
+";
+
 /// The settings of a cell: the method, F and NEE.
 fn cell(name: &str, frequency: &str, nee: &str) -> Vec<String> {
     vec![
@@ -213,19 +244,21 @@ pub struct Table3Row {
 
 impl Study {
     /// Every study by its names on the command line.
-    pub const ALL: [(&'static str, Study); 6] = [
+    pub const ALL: [(&'static str, Study); 7] = [
         ("table1", Study::Table1),
         ("table2", Study::Table2),
         ("fig6", Study::Figures),
         ("fig7", Study::Figures),
         ("fig8", Study::Figures),
         ("car", Study::Car),
+        ("swarm", Study::Swarm),
     ];
 
     /// The paper's budget per run, in episodes.
     pub fn budget(self) -> f64 {
         match self {
             Study::Car => 1e6,
+            Study::Swarm => 1.5e6,
             _ => 32e6,
         }
     }
@@ -234,6 +267,7 @@ impl Study {
     pub fn replications(self) -> usize {
         match self {
             Study::Car => 20,
+            Study::Swarm => 30,
             _ => 40,
         }
     }
@@ -241,7 +275,11 @@ impl Study {
     /// The base experiment of the study's sweep, (file name, text), if not the
     /// embedded default.
     pub fn base_experiment(self) -> Option<(&'static str, &'static str)> {
-        (self == Study::Car).then_some(("car.toml", CAR_EXPERIMENT))
+        match self {
+            Study::Car => Some(("car.toml", CAR_EXPERIMENT)),
+            Study::Swarm => Some(("swarm.toml", SWARM_EXPERIMENT)),
+            _ => None,
+        }
     }
 
     /// The paper's numbers for the study (spec: method.md).
@@ -252,7 +290,7 @@ impl Study {
                 let group = match self {
                     Study::Table1 => format!("F {frequency}"),
                     Study::Table2 => format!("NEE {nee}"),
-                    Study::Figures | Study::Car => String::new(),
+                    Study::Figures | Study::Car | Study::Swarm => String::new(),
                 };
                 PaperEntry {
                     method: label,
@@ -260,7 +298,7 @@ impl Study {
                     group,
                     column,
                     settings: cell(name, frequency, nee),
-                    paper: paper_mean(m, frequency, nee).expect("the paper reports the cell"),
+                    paper: paper_mean(m, frequency, nee),
                 }
             };
             match self {
@@ -273,7 +311,15 @@ impl Study {
                     group: String::new(),
                     column: "best controller",
                     settings: vec![format!("algorithm.name={name:?}")],
-                    paper: TABLE3[m],
+                    paper: Some(TABLE3[m]),
+                }],
+                Study::Swarm => vec![PaperEntry {
+                    method: label,
+                    label: label.to_string(),
+                    group: String::new(),
+                    column: "best performance",
+                    settings: vec![format!("algorithm.name={name:?}")],
+                    paper: None,
                 }],
             }
         };
@@ -292,6 +338,14 @@ impl Study {
                 "the mean of its runs' best performances (the paper's column: its best controller)",
                 vec!["best controller"],
                 Vec::new(),
+            ),
+            Study::Swarm => (
+                "the mean of its runs' best performances (the paper shows them in Figure 10 only)",
+                vec!["best performance"],
+                FIGURE10_CLAIMS
+                    .iter()
+                    .map(|&(a, b, better)| PaperClaim { a, b, better })
+                    .collect(),
             ),
         };
         PaperTable {
@@ -325,7 +379,7 @@ impl Study {
             let (key, value) = setting.split_once('=').expect("a setting is key=value");
             format!("\"{key}\" = {value}\n")
         };
-        if self != Study::Car {
+        if self.base_experiment().is_none() {
             text.push_str("\"method.nve\" = 500\n");
         }
         for (_, entries) in self.paper().rows {
@@ -348,13 +402,14 @@ impl Study {
             .map(|(label, _)| *label)
     }
 
-    /// The study's name: `table1`, `table2`, `figures` or `car`.
+    /// The study's name: `table1`, `table2`, `figures`, `car` or `swarm`.
     pub fn name(self) -> &'static str {
         match self {
             Study::Table1 => "table1",
             Study::Table2 => "table2",
             Study::Figures => "figures",
             Study::Car => "car",
+            Study::Swarm => "swarm",
         }
     }
 
@@ -365,6 +420,7 @@ impl Study {
             Study::Table2 => "Table 2",
             Study::Figures => "Figures 6, 7 and 8",
             Study::Car => "Table 3 and Figure 9",
+            Study::Swarm => "Figure 10",
         }
     }
 }
@@ -454,25 +510,50 @@ mod tests {
             assert_eq!(problem["name"], "car-racing");
         }
         let table = Study::Car.paper();
-        assert_eq!(table.rows[1].1[0].paper, 5078.018);
+        assert_eq!(table.rows[1].1[0].paper, Some(5078.018));
         assert_eq!(Study::method_label("cmaes"), Some("CMA-ES"));
         assert_eq!("car".parse::<Study>(), Ok(Study::Car));
     }
 
     #[test]
+    fn the_swarm_study_runs_the_five_methods_on_the_papers_swarm_settings() {
+        let dir = tempfile::tempdir().unwrap();
+        let (name, base) = Study::Swarm.base_experiment().unwrap();
+        std::fs::write(dir.path().join(name), base).unwrap();
+        let text = Study::Swarm.sweep(0.01, Study::Swarm.replications());
+        let sweep = Sweep::load(&text, &dir.path().join("sweep.toml")).unwrap();
+        assert_eq!(sweep.runs.len(), 5 * 30);
+        for (_, e) in &sweep.runs {
+            assert_eq!((e.budget, e.nee, e.nve, e.frequency), (15_000, 6, 20, 0.05));
+            let problem = serde_json::to_value(&e.file.problem).unwrap();
+            assert_eq!(problem["name"], "swarm-foraging");
+        }
+        let table = Study::Swarm.paper();
+        assert!(table.rows.iter().all(|r| r.1[0].paper.is_none()));
+        assert_eq!(table.claims.len(), 6);
+        assert_eq!("swarm".parse::<Study>(), Ok(Study::Swarm));
+    }
+
+    #[test]
     fn the_papers_numbers_are_where_the_paper_prints_them() {
-        for study in [Study::Table1, Study::Table2, Study::Figures, Study::Car] {
+        for study in [
+            Study::Table1,
+            Study::Table2,
+            Study::Figures,
+            Study::Car,
+            Study::Swarm,
+        ] {
             let table = study.paper();
             assert_eq!(table.rows.len(), 5);
             assert!(table.rows.iter().all(|r| r.1.len() == table.columns.len()));
         }
         let table = Study::Table2.paper();
         assert_eq!(table.rows[2].0, "xNES");
-        assert_eq!(table.rows[2].1[4].paper, 0.607);
+        assert_eq!(table.rows[2].1[4].paper, Some(0.607));
         // Figure 6's cells: SSS from Table 1 (F 0.1), xNES from Table 2 (NEE 100),
         // NEAT from Table 1 (F 0.02).
         let figures = Study::Figures.paper();
-        let means: Vec<f64> = figures.rows.iter().map(|r| r.1[0].paper).collect();
+        let means: Vec<f64> = figures.rows.iter().map(|r| r.1[0].paper.unwrap()).collect();
         assert_eq!(means, [0.335, 0.571, 0.607, 0.507, 0.194]);
         assert_eq!(figures.claims.len(), 10);
         assert_eq!(

@@ -118,7 +118,7 @@ fn a_study_folder_is_reported_beside_the_paper() {
         .collect();
     assert_eq!(measured.len(), 1);
     assert_eq!((measured[0].method, measured[0].column), ("xNES", "0.0"));
-    assert_eq!(measured[0].paper, 0.521);
+    assert_eq!(measured[0].paper, Some(0.521));
     assert_eq!(
         measured[0].measured.as_ref().unwrap().mean,
         best_performance(dir.path(), "c000-r00")

@@ -26,26 +26,24 @@
 //! Ground: two sensors under the body, 0.1 m ahead of the centre and 0.08 m to each
 //! side.
 //!
-//! Only what can matter gets the exact geometry: infrared tests a wall only when the
-//! robot is within r + 0.1 m of one and a robot only if its centre is within 2r + 0.1 m,
-//! and the camera skips robots behind the observer.
+//! Only what can matter gets the exact geometry: infrared tests the walls only when the
+//! robot is within r + 0.1 m of one, and a robot only if its centre is within 2r + 0.1 m
+//! and only with the sensors within asin(r/d) of its bearing (the rays are radial),
+//! and the camera skips robots more than 75° off the heading (at least 2r away, a robot
+//! spans at most 30° either side of its bearing, so it cannot reach the ±45° sectors).
 
 use super::world::World;
-use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI, TAU};
+use std::f64::consts::FRAC_PI_4;
 
 /// The controller's inputs.
 pub const INPUTS: usize = 15;
 /// Infrared range beyond the body, m.
 pub const IR_RANGE: f64 = 0.1;
+/// tan 75°: beyond 75° off the heading a robot is out of the camera's sectors.
+const TAN_75: f64 = 3.732_050_807_568_877;
 /// Ground sensors: ahead of the centre and to each side, m.
 const GROUND_AHEAD: f64 = 0.1;
 const GROUND_SIDE: f64 = 0.08;
-
-/// `angle` in (−π, π].
-fn wrap(angle: f64) -> f64 {
-    let a = (angle + PI).rem_euclid(TAU) - PI;
-    if a == -PI { PI } else { a }
-}
 
 /// The distance along the ray from (ox, oy) in direction (ux, uy) to the nearest wall
 /// of the arena [0, side]², from inside it.
@@ -89,36 +87,52 @@ fn sensor_directions() -> &'static [(f64, f64); 36] {
 
 /// The 36 infrared activations of robot `i`.
 pub fn infrared(world: &World, i: usize) -> [f64; 36] {
+    let heading = world.robots[i].heading;
+    infrared_facing(world, i, (heading.cos(), heading.sin()))
+}
+
+/// [`infrared`] with the robot's heading as (cos, sin).
+fn infrared_facing(world: &World, i: usize, (hc, hs): (f64, f64)) -> [f64; 36] {
     let me = world.robots[i];
     let r = world.params.robot_radius;
     let side = world.params.arena;
     let cull = 2.0 * r + IR_RANGE;
     // Walls and robots that can be within range of the body at all.
     let near_wall = me.x.min(me.y).min(side - me.x).min(side - me.y) < r + IR_RANGE;
-    let (hc, hs) = (me.heading.cos(), me.heading.sin());
-    let mut out = [0.0; 36];
-    let near = world.robots.iter().enumerate().filter(|&(j, other)| {
-        j != i && (other.x - me.x).abs() < cull && (other.y - me.y).abs() < cull
-    });
-    if !near_wall && near.clone().next().is_none() {
-        return out;
-    }
-    for (value, &(c, s)) in out.iter_mut().zip(sensor_directions()) {
+    let mut nearest = [f64::INFINITY; 36];
+    let ray = |k: usize| {
+        let (c, s) = sensor_directions()[k];
         let u = (hc * c - hs * s, hs * c + hc * s);
-        let o = (me.x + r * u.0, me.y + r * u.1);
-        let mut nearest = if near_wall {
-            ray_to_walls(side, o, u)
-        } else {
-            f64::INFINITY
-        };
-        for (_, other) in near.clone() {
+        (u, (me.x + r * u.0, me.y + r * u.1))
+    };
+    if near_wall {
+        for (k, d) in nearest.iter_mut().enumerate() {
+            let (u, o) = ray(k);
+            *d = ray_to_walls(side, o, u);
+        }
+    }
+    for (j, other) in world.robots.iter().enumerate() {
+        let (dx, dy) = (other.x - me.x, other.y - me.y);
+        if j == i || dx.abs() >= cull || dy.abs() >= cull {
+            continue;
+        }
+        // The rays are radial: one at angle φ passes within d·|sin(φ − β)| of the other's
+        // centre (bearing β, distance d), so only the sensors within asin(r/d) of β
+        // can see it.
+        let d = (dx * dx + dy * dy).sqrt();
+        let bearing = (dy * hc - dx * hs).atan2(dx * hc + dy * hs).to_degrees();
+        let half = (r / d).min(1.0).asin().to_degrees();
+        let first = ((bearing - half + 15.0) / 10.0).ceil() as i64;
+        let last = ((bearing + half + 15.0) / 10.0).floor() as i64;
+        for k in first..=last {
+            let k = k.rem_euclid(36) as usize;
+            let (u, o) = ray(k);
             if let Some(t) = ray_to_circle(o, u, (other.x, other.y), r) {
-                nearest = nearest.min(t);
+                nearest[k] = nearest[k].min(t);
             }
         }
-        *value = (1.0 - nearest / IR_RANGE).max(0.0);
     }
-    out
+    nearest.map(|t| (1.0 - t / IR_RANGE).max(0.0))
 }
 
 /// What the camera shows of another robot: its angular interval (relative to the
@@ -167,6 +181,12 @@ fn cover(covered: &mut Vec<(f64, f64)>, low: f64, high: f64) {
 /// The camera's 4 units of robot `i`: red and blue fractions of the front-left sector,
 /// then of the front-right one.
 pub fn camera(world: &World, i: usize, scratch: &mut Scratch) -> [f64; 4] {
+    let heading = world.robots[i].heading;
+    camera_facing(world, i, (heading.cos(), heading.sin()), scratch)
+}
+
+/// [`camera`] with the robot's heading as (cos, sin).
+fn camera_facing(world: &World, i: usize, (hc, hs): (f64, f64), scratch: &mut Scratch) -> [f64; 4] {
     let me = world.robots[i];
     let r = world.params.robot_radius;
     scratch.seen.clear();
@@ -175,19 +195,21 @@ pub fn camera(world: &World, i: usize, scratch: &mut Scratch) -> [f64; 4] {
             continue;
         }
         let (dx, dy) = (other.x - me.x, other.y - me.y);
-        // A robot behind (more than 90° off the heading, at least 2r away, so at most
-        // 30° wide) cannot reach the front ±45° sectors.
-        if dx * me.heading.cos() + dy * me.heading.sin() < 0.0 {
+        // In the observer's frame: ahead and to the left. Another robot is at least 2r
+        // away, so at most 30° wide either side of its bearing: beyond 75° off the
+        // heading it cannot reach the front ±45° sectors.
+        let (ahead, left) = (dx * hc + dy * hs, dy * hc - dx * hs);
+        if ahead <= 0.0 || left.abs() > ahead * TAN_75 {
             continue;
         }
-        let distance = dx.hypot(dy);
+        let distance = (dx * dx + dy * dy).sqrt();
         if distance <= r {
             continue;
         }
-        let bearing = wrap(dy.atan2(dx) - me.heading);
+        let bearing = left.atan2(ahead);
         let half = (r / distance).asin();
         // Which side of the other robot faces the observer.
-        let facing = wrap((-dy).atan2(-dx) - other.heading).abs() < FRAC_PI_2;
+        let facing = -(dx * other.heading.cos() + dy * other.heading.sin()) > 0.0;
         scratch.seen.push(Seen {
             low: bearing - half,
             high: bearing + half,
@@ -226,10 +248,10 @@ pub fn camera(world: &World, i: usize, scratch: &mut Scratch) -> [f64; 4] {
 /// The controller's inputs for robot `i` (see the module docs).
 pub fn inputs(world: &World, i: usize, scratch: &mut Scratch) -> [f64; INPUTS] {
     let me = world.robots[i];
-    let ir = infrared(world, i);
-    let cam = camera(world, i, scratch);
+    let (c, s) = (me.heading.cos(), me.heading.sin());
+    let ir = infrared_facing(world, i, (c, s));
+    let cam = camera_facing(world, i, (c, s), scratch);
     let ground = |side: f64| {
-        let (c, s) = (me.heading.cos(), me.heading.sin());
         let x = me.x + GROUND_AHEAD * c - side * GROUND_SIDE * s;
         let y = me.y + GROUND_AHEAD * s + side * GROUND_SIDE * c;
         if world.in_nest(x, y) { 1.0 } else { 0.0 }
@@ -250,6 +272,7 @@ pub fn inputs(world: &World, i: usize, scratch: &mut Scratch) -> [f64; INPUTS] {
 mod tests {
     use super::*;
     use crate::problems::swarm::world::WorldParams;
+    use std::f64::consts::PI;
 
     fn world(poses: &[(f64, f64, f64)]) -> World {
         World::new(WorldParams::default(), (2.5, 2.5), poses)

@@ -18,7 +18,7 @@
 //! [i·cell, (i+1)·cell) × [j·cell, (j+1)·cell).
 
 /// The world's constants (the `[problem]` keys of the swarm).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WorldParams {
     /// The arena's side, m (5).
     pub arena: f64,
@@ -158,7 +158,7 @@ impl World {
     /// fraction of the top speed) and sets its LEDs to `leds[i]`; then the energy, food
     /// and nest rules apply (see the module docs).
     pub fn step(&mut self, wheels: &[(f64, f64)], leds: &[(bool, bool)]) {
-        let p = self.params.clone();
+        let p = self.params;
         for i in 0..self.robots.len() {
             let (left, right) = wheels[i];
             let (vl, vr) = (
