@@ -13,6 +13,8 @@ use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
 use rone::problems::Problem;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, Driver, EpisodeSpec, Gears, Torcs};
+use rone::problems::double_pole::DoublePole;
+use rone::problems::swarm::SwarmForaging;
 use rone::run::{GenerationRecord, Observer, ScoreSummary, create_run_folder, run};
 use rone::schedule::Budget;
 use rone::seed::stream;
@@ -96,6 +98,19 @@ enum Command {
         /// method.frequency); default: every pair.
         #[arg(long, value_name = "KEY")]
         compare: Option<String>,
+    },
+    /// Watch an episode of a saved controller: writes one self-contained HTML page that
+    /// animates it (the swarm in its arena, or the cart and poles), with play, pause,
+    /// speed, a time slider and the score over time.
+    Replay {
+        /// A controller file (a run's best.json) of the swarm or the double pole.
+        controller: PathBuf,
+        /// The episode: the first of `rone eval --seed S`'s conditions.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// The page to write.
+        #[arg(long, default_value = "replay.html")]
+        out: PathBuf,
     },
     /// Car racing in TORCS 1.3.7: check what it needs, race Inferno, trace a lap.
     Torcs {
@@ -588,6 +603,42 @@ fn report_command(dir: &Path, compare: Option<&str>) -> Result<()> {
     Ok(())
 }
 
+fn replay_command(path: &Path, seed: u64, out: &Path) -> Result<()> {
+    let (file, config) = ControllerFile::read(path)?;
+    let encoding = file.body.encoding();
+    let genotype = file.body.genotype();
+    let problem = config.build();
+    let condition = problem
+        .variation_space()
+        .sample(Sampling::Uniform, &mut stream(seed, "eval", 0), 1)
+        .remove(0);
+    let make = || encoding.controller(&genotype);
+    let replay = match &config {
+        ProblemConfig::SwarmForaging(c) => SwarmForaging::new(c).replay(&make, &condition),
+        ProblemConfig::DoublePole(c) => DoublePole::new(c).replay(make().as_mut(), &condition),
+        ProblemConfig::CarRacing(_) => {
+            anyhow::bail!(
+                "{}: for car racing, rone torcs trace draws a lap",
+                path.display()
+            )
+        }
+    };
+    let title = format!(
+        "{} — {} (seed {seed}): score {}",
+        path.display(),
+        replay["kind"].as_str().unwrap_or_default(),
+        replay["score"]
+    );
+    std::fs::write(out, rone_report::replay::html(&replay, &title))
+        .with_context(|| format!("{}: cannot write", out.display()))?;
+    eprintln!(
+        "{}: {} frames",
+        out.display(),
+        replay["frames"].as_array().map_or(0, Vec::len)
+    );
+    Ok(())
+}
+
 fn torcs_command(command: TorcsCommand) -> Result<()> {
     match command {
         TorcsCommand::Check => {
@@ -713,6 +764,11 @@ fn main() -> ExitCode {
         Command::Classic(args) => classic_command(args),
         Command::Sweep { sweep, out, jobs } => sweep_command(&sweep, out, jobs),
         Command::Torcs { command } => torcs_command(command),
+        Command::Replay {
+            controller,
+            seed,
+            out,
+        } => replay_command(&controller, seed, &out),
         Command::Report { dir, compare } => report_command(&dir, compare.as_deref()),
         Command::Reproduce {
             study,
@@ -726,7 +782,15 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            // The chain of causes, each once (many errors already print their cause).
+            let mut message = error.to_string();
+            for cause in error.chain().skip(1) {
+                let cause = cause.to_string();
+                if !message.contains(&cause) {
+                    message = format!("{message}: {cause}");
+                }
+            }
+            eprintln!("error: {message}");
             ExitCode::FAILURE
         }
     }

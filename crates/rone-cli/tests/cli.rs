@@ -672,3 +672,147 @@ fn torcs_check_baseline_and_trace() {
         &["controller file or --inferno"],
     );
 }
+
+/// Debian's Chromium, or none (and why) outside CI.
+fn chromium() -> Option<&'static str> {
+    let path = "/usr/bin/chromium";
+    if Path::new(path).is_file() {
+        Some(path)
+    } else if std::env::var("CI").as_deref() != Ok("true") {
+        eprintln!("SKIPPED: no Chromium at {path} (apt-get install chromium)");
+        None
+    } else {
+        panic!("Chromium must be installed in CI");
+    }
+}
+
+/// Chromium, headless, on `page` for `budget` ms of virtual time, with `args`.
+fn headless(chromium: &str, page: &Path, budget: u32, args: &[&str], profile: &Path) -> Output {
+    Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--virtual-time-budget={budget}"))
+        .args(args)
+        .arg(format!("file://{}", page.display()))
+        .output()
+        .expect("chromium runs")
+}
+
+#[test]
+fn a_replay_plays_in_a_real_browser() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    std::fs::write(
+        p.join("swarm.toml"),
+        "[problem]\nname = \"swarm-foraging\"\n[method]\nnee = 6\nnve = 20\nbudget = 160\n\
+         test_episodes = 0\n",
+    )
+    .unwrap();
+    let output = rone(&["run", "swarm.toml", "--out", "swarm"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = rone(
+        &[
+            "replay",
+            "swarm/best.json",
+            "--seed",
+            "3",
+            "--out",
+            "swarm.html",
+        ],
+        p,
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(stderr(&output).contains("1001 frames"));
+    let page = p.join("swarm.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "the page needs no network"
+    );
+    // The double pole too.
+    let output = rone(&["run", "--set", "method.budget=3000", "--out", "pole"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = rone(&["replay", "pole/best.json", "--out", "pole.html"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let pole_frames: u32 = stderr(&output)
+        .split(": ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    fails_with(&rone(&["replay", "missing.json"], p), &["missing.json"]);
+    let Some(chromium) = chromium() else { return };
+    for (name, frames) in [("swarm.html", 1001), ("pole.html", pole_frames)] {
+        // The page loads without errors and its animation advances.
+        let dom = headless(
+            chromium,
+            &p.join(name),
+            3000,
+            &["--dump-dom"],
+            &p.join("profile"),
+        );
+        let dom = String::from_utf8_lossy(&dom.stdout).into_owned();
+        let frame: u32 = dom
+            .split("rone replay, frame ")
+            .nth(1)
+            .and_then(|rest| rest.split('<').next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| {
+                panic!(
+                    "{name}: no frame in its title: {}",
+                    &dom[..dom.len().min(300)]
+                )
+            });
+        // At 50 frames a simulated second, 3 s advance it to frame 10 or its end.
+        assert!(
+            frame >= 10.min(frames - 1) && frame > 0,
+            "{name}: the animation did not advance (frame {frame} of {frames})"
+        );
+        assert!(!dom.contains("<title>error"), "{name}: {dom}");
+    }
+    // A screenshot of the swarm shows the arena, the nest and the robots.
+    let shot = p.join("shot.png");
+    headless(
+        chromium,
+        &page,
+        5000,
+        &[
+            "--window-size=700,960",
+            &format!("--screenshot={}", shot.display()),
+        ],
+        &p.join("profile"),
+    );
+    let image = resvg::tiny_skia::Pixmap::decode_png(&std::fs::read(&shot).unwrap()).unwrap();
+    let count = |rgb: (u8, u8, u8)| {
+        image
+            .pixels()
+            .iter()
+            .filter(|px| (px.red(), px.green(), px.blue()) == rgb)
+            .count()
+    };
+    // Robot bodies (#f2c14e), the nest (#9a9a9a) and the arena's floor (#e8f0d8).
+    assert!(
+        count((0xf2, 0xc1, 0x4e)) > 2000,
+        "robots: {}",
+        count((0xf2, 0xc1, 0x4e))
+    );
+    assert!(
+        count((0x9a, 0x9a, 0x9a)) > 3000,
+        "nest: {}",
+        count((0x9a, 0x9a, 0x9a))
+    );
+    assert!(
+        count((0xe8, 0xf0, 0xd8)) > 50_000,
+        "floor: {}",
+        count((0xe8, 0xf0, 0xd8))
+    );
+}

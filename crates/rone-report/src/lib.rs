@@ -5,9 +5,10 @@
 //! Mann-Whitney U tests with Bonferroni's correction that the paper reports; [`report`]:
 //! a sweep folder's table and tests, as `report.md` and `report.json`; [`reproduce`]: the
 //! paper's studies as sweeps, and its tables to compare with; [`trace`]: a car's lap in
-//! TORCS as a picture.
+//! TORCS as a picture; [`replay`]: an episode as an animated page.
 
 pub mod figures;
+pub mod replay;
 pub mod report;
 pub mod reproduce;
 pub mod stats;

@@ -375,6 +375,31 @@ impl DoublePole {
     }
 }
 
+impl DoublePole {
+    /// The episode of `controller` from `conditions` as a replay (JSON): the track, the
+    /// poles' lengths, and per step the cart's position and the two poles' angles.
+    pub fn replay(
+        &self,
+        controller: &mut dyn Controller,
+        conditions: &Conditions,
+    ) -> serde_json::Value {
+        let v = &conditions.values;
+        let start = [v[0], v[1], v[2], v[3], v[4], v[5]];
+        let mut frames = vec![serde_json::json!([start[0], start[2], start[4]])];
+        let outcome = self.run_watched(controller, start, |s| {
+            frames.push(serde_json::json!([s[0], s[2], s[4]]));
+        });
+        serde_json::json!({
+            "kind": "double-pole",
+            "dt": self.config.tau * f64::from(self.config.substeps),
+            "track": self.config.track_limit,
+            "poles": [2.0 * self.half_lengths[0], 2.0 * self.half_lengths[1]],
+            "score": outcome.score,
+            "frames": frames,
+        })
+    }
+}
+
 impl Problem for DoublePole {
     fn variation_space(&self) -> &VariationSpace {
         &self.space

@@ -273,6 +273,59 @@ impl SwarmForaging {
     }
 }
 
+impl SwarmForaging {
+    /// The episode of `conditions` with `make`'s controllers as a replay (JSON): the
+    /// arena, the nest, and per step every robot's pose, LEDs, load and energy, the
+    /// cells emptied in that step and the items released so far.
+    pub fn replay<'c>(
+        &self,
+        make: &dyn Fn() -> Box<dyn Controller + 'c>,
+        conditions: &Conditions,
+    ) -> serde_json::Value {
+        let mut frames = Vec::with_capacity(self.config.steps as usize + 1);
+        let mut food: Option<Vec<bool>> = None;
+        let score = self.episode(make, conditions, &mut |world| {
+            let eaten: Vec<usize> = match &food {
+                Some(before) => (0..before.len())
+                    .filter(|&c| before[c] && !world.food[c])
+                    .collect(),
+                None => Vec::new(),
+            };
+            food = Some(world.food.clone());
+            let robots: Vec<serde_json::Value> = world
+                .robots
+                .iter()
+                .map(|r| {
+                    serde_json::json!([
+                        r.x,
+                        r.y,
+                        r.heading,
+                        r.front_led,
+                        r.rear_led,
+                        r.carried,
+                        r.energy
+                    ])
+                })
+                .collect();
+            frames.push(serde_json::json!({
+                "robots": robots, "eaten": eaten, "released": world.released
+            }));
+        });
+        let world = self.start(conditions);
+        serde_json::json!({
+            "kind": "swarm-foraging",
+            "arena": world.params.arena,
+            "cell": world.params.cell,
+            "nest": [world.nest.0, world.nest.1],
+            "nest_radius": world.params.nest_radius,
+            "robot_radius": world.params.robot_radius,
+            "dt": world.params.dt,
+            "score": score,
+            "frames": frames,
+        })
+    }
+}
+
 impl Problem for SwarmForaging {
     fn variation_space(&self) -> &VariationSpace {
         &self.space
