@@ -17,9 +17,7 @@ use rone::problems::double_pole::DoublePole;
 use rone::problems::swarm::SwarmForaging;
 use rone::run::{GenerationRecord, Observer, ScoreSummary, create_run_folder, run};
 use rone::schedule::Budget;
-use rone::seed::stream;
 use rone::sweep::Sweep;
-use rone::variation::Sampling;
 use rone_report::figures::png;
 use rone_report::report::Report;
 use rone_report::reproduce::{Study, Table3, Table3Row};
@@ -374,24 +372,38 @@ fn run_command(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Result<()> {
-    anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
-    let (controller, problem_config) = ControllerFile::read(path)?;
-    let problem = problem_config.build();
-    let conditions =
-        problem
-            .variation_space()
-            .sample(Sampling::Uniform, &mut stream(seed, "eval", 0), episodes);
-    let evaluator =
-        Evaluator::new(threads_or_cores(threads)).context("cannot start the evaluation threads")?;
-    problem.check()?;
+/// The scores of `controller` on `problem`'s conditions of `rone eval --seed seed`.
+fn eval_scores(
+    controller: &ControllerFile,
+    problem: &dyn Problem,
+    seed: u64,
+    episodes: usize,
+    evaluator: &Evaluator,
+) -> Result<Vec<f64>> {
+    let conditions = problem.variation_space().eval_conditions(seed, episodes);
     let returns = evaluator.evaluate(
-        problem.as_ref(),
+        problem,
         &controller.body.encoding(),
         &[controller.body.genotype()],
         &conditions,
     )?;
-    let scores = ScoreSummary::of(returns.row(0));
+    Ok(returns.row(0).to_vec())
+}
+
+fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Result<()> {
+    anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
+    let (controller, problem_config) = ControllerFile::read(path)?;
+    let problem = problem_config.build();
+    let evaluator =
+        Evaluator::new(threads_or_cores(threads)).context("cannot start the evaluation threads")?;
+    problem.check()?;
+    let scores = ScoreSummary::of(&eval_scores(
+        &controller,
+        problem.as_ref(),
+        seed,
+        episodes,
+        &evaluator,
+    )?);
     let report = serde_json::json!({
         "controller": path.display().to_string(),
         "problem": controller.problem,
@@ -551,17 +563,12 @@ fn table3(dir: &Path, threads: usize) -> Result<Table3> {
         if let ProblemConfig::CarRacing(config) = &problem {
             car = config.clone();
         }
-        let problem = problem.build();
-        let conditions = problem.variation_space().sample(
-            Sampling::Uniform,
-            &mut stream(SEED, "eval", 0),
+        let scores = eval_scores(
+            &controller,
+            problem.build().as_ref(),
+            SEED,
             EPISODES,
-        );
-        let returns = evaluator.evaluate(
-            problem.as_ref(),
-            &controller.body.encoding(),
-            &[controller.body.genotype()],
-            &conditions,
+            &evaluator,
         )?;
         let name = run
             .settings
@@ -573,7 +580,7 @@ fn table3(dir: &Path, threads: usize) -> Result<Table3> {
             method: Study::method_label(name).unwrap_or(name).to_string(),
             run: run.name.clone(),
             performance,
-            retest: rone::aggregation::mean(returns.row(0)),
+            retest: rone::aggregation::mean(&scores),
         });
     }
     let inferno = CarRacing::new(&car).inferno_baseline(EPISODES, SEED, Gears::Paper, threads)?;
@@ -608,10 +615,7 @@ fn replay_command(path: &Path, seed: u64, out: &Path) -> Result<()> {
     let encoding = file.body.encoding();
     let genotype = file.body.genotype();
     let problem = config.build();
-    let condition = problem
-        .variation_space()
-        .sample(Sampling::Uniform, &mut stream(seed, "eval", 0), 1)
-        .remove(0);
+    let condition = problem.variation_space().eval_conditions(seed, 1).remove(0);
     let make = || encoding.controller(&genotype);
     let replay = match &config {
         ProblemConfig::SwarmForaging(c) => SwarmForaging::new(c).replay(&make, &condition),

@@ -63,8 +63,9 @@ struct Episode {
     written: bool,
 }
 
-// SAFETY: TORCS calls robots from its one simulation thread; the raw pointers inside
-// (Inferno's callbacks) are only used there.
+// SAFETY: TORCS calls robots from its one simulation thread, so the episode (its
+// controller and Inferno's callbacks) is only ever used there; the mutex only makes it
+// a static.
 unsafe impl Send for Episode {}
 
 static EPISODE: Mutex<Option<Episode>> = Mutex::new(None);

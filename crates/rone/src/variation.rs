@@ -65,6 +65,17 @@ impl VariationSpace {
         self.parameters.is_empty()
     }
 
+    /// The `episodes` conditions on which `rone eval --seed seed` tests a controller:
+    /// uniform samples from the seed's stream ("eval", 0), so that every tool that
+    /// tests on "the starts of seed S" (a baseline robot, a replay) tests on the same.
+    pub fn eval_conditions(&self, seed: u64, episodes: usize) -> Vec<Conditions> {
+        self.sample(
+            Sampling::Uniform,
+            &mut crate::seed::stream(seed, "eval", 0),
+            episodes,
+        )
+    }
+
     /// Samples `rows` conditions, each parameter uniform in its range, by `sampling`.
     pub fn sample(&self, sampling: Sampling, rng: &mut Rng, rows: usize) -> Vec<Conditions> {
         match sampling {

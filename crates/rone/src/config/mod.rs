@@ -73,17 +73,17 @@ pub enum Allowed {
     NonNegative,
 }
 
-/// The first of `values` (key, value) outside `allowed`: (key, value, what is allowed).
-pub fn first_outside(
-    values: &[(&'static str, f64)],
-    allowed: Allowed,
-) -> Result<(), (&'static str, String, &'static str)> {
+/// A `[problem]` key with a value that is not allowed: (key, value, what is allowed).
+pub type InvalidKey = (&'static str, String, String);
+
+/// The first of `values` (key, value) outside `allowed`.
+pub fn first_outside(values: &[(&'static str, f64)], allowed: Allowed) -> Result<(), InvalidKey> {
     let (ok, expected): (fn(f64) -> bool, _) = match allowed {
         Allowed::Positive => (|v| v.is_finite() && v > 0.0, "a positive number"),
         Allowed::NonNegative => (|v| v.is_finite() && v >= 0.0, "a number ≥ 0"),
     };
     match values.iter().find(|(_, v)| !ok(*v)) {
-        Some(&(key, value)) => Err((key, value.to_string(), expected)),
+        Some(&(key, value)) => Err((key, value.to_string(), expected.to_string())),
         None => Ok(()),
     }
 }
@@ -171,12 +171,9 @@ impl ProblemConfig {
     }
 
     fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let owned = |(key, value, expected): (&'static str, String, &str)| {
-            (key, value, expected.to_string())
-        };
         match self {
-            ProblemConfig::DoublePole(c) => c.validate().map_err(owned),
-            ProblemConfig::CarRacing(c) => c.validate().map_err(owned),
+            ProblemConfig::DoublePole(c) => c.validate(),
+            ProblemConfig::CarRacing(c) => c.validate(),
             ProblemConfig::SwarmForaging(c) => c.validate(),
         }
         .map_err(|(key, value, expected)| ConfigError::Invalid {

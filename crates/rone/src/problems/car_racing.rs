@@ -40,6 +40,7 @@
 //! Where TORCS is: [`Torcs::locate`] (Debian's paths, or the environment variables
 //! `RONE_TORCS_LIBDIR`, `RONE_TORCS_DATADIR` and `RONE_TORCS_MODULE`).
 
+use crate::config::InvalidKey;
 use crate::controller::ControllerBody;
 use crate::problems::{Candidate, EpisodeError, Problem};
 use crate::variation::{Conditions, Parameter, VariationSpace};
@@ -144,22 +145,26 @@ impl Default for CarRacingConfig {
 
 impl CarRacingConfig {
     /// The first key with an invalid value: (key, value, what is allowed).
-    pub fn validate(&self) -> Result<(), (&'static str, String, &'static str)> {
+    pub fn validate(&self) -> Result<(), InvalidKey> {
         if self.episode_steps == 0 {
-            return Err(("episode_steps", "0".into(), "at least 1 physics step"));
+            return Err((
+                "episode_steps",
+                "0".into(),
+                "at least 1 physics step".into(),
+            ));
         }
         if self.max_damage == 0 {
             return Err((
                 "max_damage",
                 "0".into(),
-                "at least 1 (TORCS reads 0 as no limit)",
+                "at least 1 (TORCS reads 0 as no limit)".into(),
             ));
         }
         if !(self.timeout.is_finite() && self.timeout > 0.0) {
             return Err((
                 "timeout",
                 self.timeout.to_string(),
-                "a positive number of seconds",
+                "a positive number of seconds".into(),
             ));
         }
         Ok(())
@@ -738,11 +743,7 @@ impl CarRacing {
     /// The start positions of `rone eval --seed seed` with `episodes` episodes.
     pub fn starts(&self, seed: u64, episodes: usize) -> Vec<f64> {
         self.space
-            .sample(
-                crate::variation::Sampling::Uniform,
-                &mut crate::seed::stream(seed, "eval", 0),
-                episodes,
-            )
+            .eval_conditions(seed, episodes)
             .iter()
             .map(|c| c.values[0])
             .collect()

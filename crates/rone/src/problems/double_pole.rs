@@ -27,7 +27,7 @@
 //! `|θ| > 0.628329` rad (36°); each step scores 1, the failing step 0, and the episode's
 //! score is the balanced steps over the maximum.
 
-use crate::config::{Allowed, first_outside};
+use crate::config::{Allowed, InvalidKey, first_outside};
 use crate::net::Controller;
 use crate::problems::{Candidate, EpisodeError, Problem, episode_by_episode};
 use crate::variation::{Conditions, Parameter, VariationSpace};
@@ -153,7 +153,7 @@ impl DoublePoleConfig {
     }
 
     /// Checks every constant; on failure names the key and what is allowed.
-    pub fn validate(&self) -> Result<(), (&'static str, String, &'static str)> {
+    pub fn validate(&self) -> Result<(), InvalidKey> {
         let r = self.resolved();
         let positive = [
             ("cart_mass", r.cart_mass),
@@ -181,14 +181,14 @@ impl DoublePoleConfig {
             return Err((
                 "gravity",
                 r.gravity.to_string(),
-                "a finite number (−9.8 in the reference)",
+                "a finite number (−9.8 in the reference)".into(),
             ));
         }
         if r.substeps == 0 {
-            return Err(("substeps", "0".into(), "at least 1"));
+            return Err(("substeps", "0".into(), "at least 1".into()));
         }
         if r.max_steps == 0 {
-            return Err(("max_steps", "0".into(), "at least 1"));
+            return Err(("max_steps", "0".into(), "at least 1".into()));
         }
         Ok(())
     }

@@ -8,7 +8,7 @@
 pub mod senses;
 pub mod world;
 
-use crate::config::{Allowed, first_outside};
+use crate::config::{Allowed, InvalidKey, first_outside};
 use crate::net::Controller;
 use crate::problems::{Candidate, EpisodeError, Problem};
 use crate::seed::stream;
@@ -93,7 +93,7 @@ impl SwarmConfig {
     }
 
     /// The first key with an invalid value: (key, value, what is allowed).
-    pub fn validate(&self) -> Result<(), (&'static str, String, String)> {
+    pub fn validate(&self) -> Result<(), InvalidKey> {
         let positive = [
             ("arena", self.arena),
             ("nest_diameter", self.nest_diameter),
@@ -101,15 +101,12 @@ impl SwarmConfig {
             ("axle", self.axle),
             ("top_speed", self.top_speed),
         ];
-        let owned = |(key, value, expected): (&'static str, String, &str)| {
-            (key, value, expected.to_string())
-        };
-        first_outside(&positive, Allowed::Positive).map_err(owned)?;
+        first_outside(&positive, Allowed::Positive)?;
         let non_negative = [
             ("nest_margin", self.nest_margin),
             ("start_square", self.start_square),
         ];
-        first_outside(&non_negative, Allowed::NonNegative).map_err(owned)?;
+        first_outside(&non_negative, Allowed::NonNegative)?;
         if self.robots == 0 {
             return Err(("robots", "0".into(), "at least 1 robot".into()));
         }
@@ -311,15 +308,15 @@ impl SwarmForaging {
                 "robots": robots, "eaten": eaten, "released": world.released
             }));
         });
-        let world = self.start(conditions);
+        let params = self.config.world_params();
         serde_json::json!({
             "kind": "swarm-foraging",
-            "arena": world.params.arena,
-            "cell": world.params.cell,
-            "nest": [world.nest.0, world.nest.1],
-            "nest_radius": world.params.nest_radius,
-            "robot_radius": world.params.robot_radius,
-            "dt": world.params.dt,
+            "arena": params.arena,
+            "cell": params.cell,
+            "nest": [conditions.values[0], conditions.values[1]],
+            "nest_radius": params.nest_radius,
+            "robot_radius": params.robot_radius,
+            "dt": params.dt,
             "score": score,
             "frames": frames,
         })
