@@ -10,9 +10,12 @@ use rone::eval::threads_or_cores;
 use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, Gears, Torcs};
-use rone::run::{Control, GenerationRecord, Observer, RunError, Start, prepare, run_with};
+use rone::run::{
+    Control, GenerationRecord, Observer, RunError, Start, prepare, run_using, run_with,
+};
 use rone::schedule::Budget;
 use rone::sweep::{Shard, SlurmArray, Sweep, SweepError};
+use rone_mpi::{Cluster, Transport};
 use rone_report::replay::write_page;
 use rone_report::report::Report;
 use rone_report::reproduce::{Reproduction, Study, reproduce};
@@ -22,6 +25,8 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+#[cfg(feature = "mpi")]
+mod cluster;
 #[cfg(test)]
 mod docs;
 
@@ -329,6 +334,23 @@ fn stop_on_signals() -> Result<&'static AtomicBool> {
     Ok(&STOP)
 }
 
+/// How long a rank of an MPI job that owes rank 0 work may say nothing before the run
+/// or sweep ends with a message naming it: `RONE_RANK_TIMEOUT` seconds, 60 by default
+/// (a rank at work says it is alive every second, however long its episodes).
+fn rank_timeout() -> Result<std::time::Duration> {
+    const NAME: &str = "RONE_RANK_TIMEOUT";
+    match std::env::var(NAME) {
+        Err(std::env::VarError::NotPresent) => Ok(std::time::Duration::from_secs(60)),
+        Ok(text) => match text.trim().parse::<u64>() {
+            Ok(seconds @ 2..=604_800) => Ok(std::time::Duration::from_secs(seconds)),
+            _ => anyhow::bail!(
+                "{NAME}={text:?}: a whole number of seconds, from 2 to 604800 (a week)"
+            ),
+        },
+        Err(e) => anyhow::bail!("{NAME}: {e}"),
+    }
+}
+
 /// The error of a run or sweep, or none if it was stopped by a signal (said on stderr).
 fn stopped_or(result: Result<()>) -> Result<Option<u8>> {
     match result {
@@ -360,7 +382,7 @@ impl Observer for Progress {
     }
 }
 
-fn run_command(args: RunArgs) -> Result<()> {
+fn run_command(args: RunArgs, ranks: Option<&dyn Transport>) -> Result<()> {
     let RunArgs {
         experiment,
         out,
@@ -387,6 +409,7 @@ fn run_command(args: RunArgs) -> Result<()> {
             &prepared.folder,
             quiet,
             prepared.resume,
+            ranks,
         ),
         None => {
             let dir = resume.expect("only a resumed run can be finished already");
@@ -397,8 +420,15 @@ fn run_command(args: RunArgs) -> Result<()> {
 }
 
 /// Runs (or with `resume`, continues) `experiment` in `out` with a progress bar unless
-/// `quiet`, stopping with a checkpoint on SIGINT or SIGTERM.
-fn run_experiment(experiment: &Experiment, out: &Path, quiet: bool, resume: bool) -> Result<()> {
+/// `quiet`, stopping with a checkpoint on SIGINT or SIGTERM; its episodes on this
+/// process's threads, or over the ranks of an MPI job (this being rank 0).
+fn run_experiment(
+    experiment: &Experiment,
+    out: &Path,
+    quiet: bool,
+    resume: bool,
+    ranks: Option<&dyn Transport>,
+) -> Result<()> {
     let stop = stop_on_signals()?;
     let bar = if quiet {
         ProgressBar::hidden()
@@ -418,9 +448,35 @@ fn run_experiment(experiment: &Experiment, out: &Path, quiet: bool, resume: bool
         resume,
         stop: Some(stop),
     };
-    let result = run_with(experiment, problem.as_ref(), out, &mut progress, control);
+    let (result, traffic) = match ranks {
+        None => (
+            run_with(experiment, problem.as_ref(), out, &mut progress, control),
+            None,
+        ),
+        Some(transport) => {
+            let cluster = Cluster::start(transport, experiment, Some(stop), rank_timeout()?)?;
+            let result = run_using(
+                experiment,
+                problem.as_ref(),
+                out,
+                &mut progress,
+                control,
+                &cluster,
+            );
+            (result, Some((transport.size(), cluster.traffic())))
+        }
+    };
     progress.0.finish_and_clear();
     let summary = result?;
+    if let (Some((ranks, traffic)), false) = (traffic, quiet) {
+        let per = |bytes: u64| bytes / summary.generations.max(1);
+        eprintln!(
+            "{ranks} ranks, {} threads: rank 0 sent {} and received {} bytes a generation",
+            summary.threads,
+            per(traffic.sent),
+            per(traffic.received)
+        );
+    }
     if !quiet {
         eprintln!(
             "{}: {} generations, {} episodes; best performance {:.4} (generation {}){}",
@@ -497,11 +553,29 @@ fn classic_command(args: ClassicArgs) -> Result<()> {
     Ok(())
 }
 
-fn sweep_command(args: SweepArgs) -> Result<()> {
+fn sweep_command(args: SweepArgs, ranks: Option<&dyn Transport>) -> Result<()> {
     let sweep = Sweep::read(&args.sweep)?;
     let out = args
         .out
         .unwrap_or_else(|| Sweep::default_folder(&args.sweep));
+    if let Some(transport) = ranks {
+        if args.shard.is_some() || args.slurm.is_some() {
+            anyhow::bail!(
+                "under mpirun a sweep spreads over the ranks; --shard and --slurm are for \
+                 sweeps without MPI"
+            );
+        }
+        let report = rone_mpi::sweep::sweep(
+            transport,
+            &sweep,
+            &out,
+            threads_or_cores(args.jobs),
+            Some(stop_on_signals()?),
+            rank_timeout()?,
+        )?;
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
     if let Some(tasks) = args.slurm {
         let script = sweep.write_slurm_script(&SlurmArray {
             rone: &std::env::current_exe()?,
@@ -656,12 +730,22 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
 
 fn main() -> ExitCode {
     let command = Cli::parse().command;
+    #[cfg(feature = "mpi")]
+    if cluster::launched_by_mpi() {
+        return cluster::main(command);
+    }
+    exit_status(execute(command, None))
+}
+
+/// Runs `command`, `rone run` and `rone sweep` over `ranks` when given (this being rank
+/// 0 of an MPI job); `Some(status)`: stopped by a signal, with a checkpoint.
+fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>> {
     let stoppable = matches!(
         command,
         Command::Run(_) | Command::Sweep(_) | Command::Reproduce { .. }
     );
     let result = match command {
-        Command::Run(args) => run_command(args),
+        Command::Run(args) => run_command(args, ranks),
         Command::Eval {
             controller,
             episodes,
@@ -670,7 +754,7 @@ fn main() -> ExitCode {
         } => eval_command(&controller, episodes, seed, threads),
         Command::Functions(args) => functions_command(args),
         Command::Classic(args) => classic_command(args),
-        Command::Sweep(args) => sweep_command(args),
+        Command::Sweep(args) => sweep_command(args, ranks),
         Command::Torcs { command } => torcs_command(command),
         Command::Replay {
             controller,
@@ -694,25 +778,34 @@ fn main() -> ExitCode {
             compare,
         }),
     };
-    let result = if stoppable {
+    if stoppable {
         stopped_or(result)
     } else {
         result.map(|()| None)
-    };
+    }
+}
+
+/// The exit status of a command's result, its error said on stderr.
+fn exit_status(result: Result<Option<u8>>) -> ExitCode {
     match result {
         Ok(None) => ExitCode::SUCCESS,
         Ok(Some(status)) => ExitCode::from(status),
         Err(error) => {
-            // The chain of causes, each once (many errors already print their cause).
-            let mut message = error.to_string();
-            for cause in error.chain().skip(1) {
-                let cause = cause.to_string();
-                if !message.contains(&cause) {
-                    message = format!("{message}: {cause}");
-                }
-            }
-            eprintln!("error: {message}");
+            say_error(&error);
             ExitCode::FAILURE
         }
     }
+}
+
+/// Says `error` on stderr: the chain of causes, each once (many errors already print
+/// their cause).
+fn say_error(error: &anyhow::Error) {
+    let mut message = error.to_string();
+    for cause in error.chain().skip(1) {
+        let cause = cause.to_string();
+        if !message.contains(&cause) {
+            message = format!("{message}: {cause}");
+        }
+    }
+    eprintln!("error: {message}");
 }

@@ -6,6 +6,10 @@
 //! scored by one call of [`Problem::score`]; each block writes its own slots of the
 //! score matrix, and every reduction over the matrix runs afterwards in a fixed order,
 //! so the result is bit-identical for any number of threads.
+//!
+//! [`Episodes`] is what the run loop asks for: this process's threads ([`Evaluator`]) or
+//! anything else that fills the same matrix, as the ranks of an MPI job do (the
+//! `rone-mpi` crate), with the same blocks and so the same bits.
 
 use crate::aggregation::Aggregation;
 use crate::problems::{Candidate, EpisodeError, Problem};
@@ -30,6 +34,11 @@ pub struct Returns {
 }
 
 impl Returns {
+    /// A matrix of `columns` conditions per row holding `scores`, row after row.
+    pub fn from_scores(columns: usize, scores: Vec<f64>) -> Self {
+        Returns { columns, scores }
+    }
+
     /// The scores of genome `genome`, one per condition.
     pub fn row(&self, genome: usize) -> &[f64] {
         &self.scores[genome * self.columns..(genome + 1) * self.columns]
@@ -54,6 +63,55 @@ impl Returns {
     }
 }
 
+/// Why a matrix of episodes could not be filled.
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluationError {
+    /// An episode could not be run.
+    #[error(transparent)]
+    Episode(#[from] EpisodeError),
+    /// Part of what runs the episodes was lost midway (a rank of an MPI job died or
+    /// stopped answering, or the job is being stopped): the generation cannot finish.
+    #[error("{0}")]
+    Lost(String),
+}
+
+/// Scores every genome of a population on every condition: the run loop's view of
+/// whatever runs its episodes.
+pub trait Episodes {
+    /// Scores every genome of `population` (controllers by `encoding`) on every
+    /// condition of `conditions`, one row per genome.
+    fn evaluate(
+        &self,
+        problem: &dyn Problem,
+        encoding: &Encoding,
+        population: &[Genotype],
+        conditions: &[Conditions],
+    ) -> Result<Returns, EvaluationError>;
+
+    /// Whether a generation can be lost midway ([`EvaluationError::Lost`]), so that the
+    /// run loop keeps the search's state from before each generation to checkpoint it.
+    fn can_lose_work(&self) -> bool {
+        false
+    }
+
+    /// Threads evaluating episodes, over every process.
+    fn threads(&self) -> usize;
+}
+
+/// Episodes per block for `genomes` rows of `columns` conditions on `threads` threads:
+/// blocks of equal size, at most `preferred` unless that leaves fewer than two blocks per
+/// thread (then smaller, so that every thread has work). Any split gives the same scores:
+/// an episode's score depends on its genome and condition only.
+pub fn block_size(preferred: usize, genomes: usize, columns: usize, threads: usize) -> usize {
+    let wanted = if threads > 1 { 2 * threads } else { 1 };
+    let wanted_per_genome = wanted.div_ceil(genomes.max(1));
+    let blocks = columns
+        .div_ceil(preferred.max(1))
+        .max(wanted_per_genome)
+        .min(columns.max(1));
+    columns.div_ceil(blocks).max(1)
+}
+
 /// Runs episodes on the calling thread or on a pool of threads.
 #[derive(Debug)]
 pub struct Evaluator {
@@ -75,20 +133,11 @@ impl Evaluator {
         Ok(Evaluator { pool })
     }
 
-    /// Episodes per block for `genomes` rows of `columns` conditions: blocks of equal
-    /// size, at most `preferred` unless that leaves a pool with fewer than two blocks per
-    /// thread (then smaller, so that every thread has work).
-    fn block_size(&self, preferred: usize, genomes: usize, columns: usize) -> usize {
-        let wanted = self
-            .pool
+    /// Threads of the pool (1: serial).
+    pub fn threads(&self) -> usize {
+        self.pool
             .as_ref()
-            .map_or(1, |pool| 2 * pool.current_num_threads());
-        let wanted_per_genome = wanted.div_ceil(genomes.max(1));
-        let blocks = columns
-            .div_ceil(preferred.max(1))
-            .max(wanted_per_genome)
-            .min(columns);
-        columns.div_ceil(blocks)
+            .map_or(1, rayon::ThreadPool::current_num_threads)
     }
 
     /// Scores every genome of `population` (controllers by `encoding`) on every
@@ -105,7 +154,12 @@ impl Evaluator {
         if columns == 0 {
             return Ok(Returns { columns, scores });
         }
-        let block_size = self.block_size(problem.block_size(), population.len(), columns);
+        let block_size = block_size(
+            problem.block_size(),
+            population.len(),
+            columns,
+            self.threads(),
+        );
         let run_block = |genome: usize, block: usize, out: &mut [f64]| {
             let start = block * block_size;
             let candidate = Candidate {
@@ -137,25 +191,44 @@ impl Evaluator {
     }
 }
 
+impl Episodes for Evaluator {
+    fn evaluate(
+        &self,
+        problem: &dyn Problem,
+        encoding: &Encoding,
+        population: &[Genotype],
+        conditions: &[Conditions],
+    ) -> Result<Returns, EvaluationError> {
+        Ok(Evaluator::evaluate(
+            self, problem, encoding, population, conditions,
+        )?)
+    }
+
+    fn threads(&self) -> usize {
+        Evaluator::threads(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn blocks_are_equal_at_most_the_preference_and_give_every_thread_work() {
-        let (serial, two) = (Evaluator::new(1).unwrap(), Evaluator::new(2).unwrap());
+        let serial = |preferred, genomes, columns| block_size(preferred, genomes, columns, 1);
+        let two = |preferred, genomes, columns| block_size(preferred, genomes, columns, 2);
         // A generation of 19 genomes on 20 or 100 conditions: one block per genome.
-        assert_eq!(two.block_size(128, 19, 20), 20);
-        assert_eq!(two.block_size(128, 19, 100), 100);
-        assert_eq!(two.block_size(128, 19, 300), 100);
+        assert_eq!(two(128, 19, 20), 20);
+        assert_eq!(two(128, 19, 100), 100);
+        assert_eq!(two(128, 19, 300), 100);
         // One genome's post-evaluation: two blocks per thread at least.
-        assert_eq!(two.block_size(128, 1, 200), 50);
-        assert_eq!(two.block_size(128, 1, 1000), 125);
-        assert_eq!(serial.block_size(128, 1, 200), 100);
-        assert_eq!(serial.block_size(128, 1, 64), 64);
+        assert_eq!(two(128, 1, 200), 50);
+        assert_eq!(two(128, 1, 1000), 125);
+        assert_eq!(serial(128, 1, 200), 100);
+        assert_eq!(serial(128, 1, 64), 64);
         // Never an empty block, whatever the preference.
-        assert_eq!(two.block_size(128, 1, 3), 1);
-        assert_eq!(two.block_size(0, 5, 7), 1);
-        assert_eq!(serial.block_size(16, 1, 1), 1);
+        assert_eq!(two(128, 1, 3), 1);
+        assert_eq!(two(0, 5, 7), 1);
+        assert_eq!(serial(16, 1, 1), 1);
     }
 }

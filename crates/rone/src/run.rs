@@ -33,7 +33,7 @@ use crate::aggregation::mean;
 use crate::checkpoint::{Best, Checkpoint, CheckpointError, LastGeneration, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, PostEvaluation};
 use crate::controller::{ControllerBody, ControllerFile, FORMAT};
-use crate::eval::Evaluator;
+use crate::eval::{Episodes, EvaluationError, Evaluator};
 use crate::files::{
     CONFIG_LIMIT, FolderError, RESULT_LIMIT, ReadError, TABLE_LIMIT, read_text, remove_run_folder,
     run_folder_files, sync_folder, write_atomically,
@@ -41,7 +41,7 @@ use crate::files::{
 use crate::optim::shaping::{rank_key, ranking};
 use crate::problems::{EpisodeError, Problem};
 use crate::schedule::{Budget, Schedule};
-use crate::search::Search;
+use crate::search::{AnySearch, Search};
 use crate::seed::stream;
 use crate::seed::{FNV1A_START, fnv1a_extend};
 use serde::Serialize;
@@ -98,6 +98,20 @@ pub enum RunError {
     /// An episode could not be run.
     #[error(transparent)]
     Episode(#[from] EpisodeError),
+    /// What runs the episodes was lost midway through a generation (see
+    /// [`EvaluationError::Lost`]); the checkpoint holds the run as it was before it.
+    #[error(
+        "{why}; the run stopped with a checkpoint after {generations} generations; resume with: rone run --resume {} (under MPI: mpirun -np N rone run --resume …, on any number of ranks)",
+        folder.display()
+    )]
+    Interrupted {
+        /// What was lost.
+        why: String,
+        /// The run folder.
+        folder: PathBuf,
+        /// Generations done, which the checkpoint holds.
+        generations: u64,
+    },
     /// The experiment is not valid.
     #[error(transparent)]
     Config(#[from] ConfigError),
@@ -207,7 +221,7 @@ pub struct Summary {
     pub test: Option<ScoreSummary>,
     /// The master seed.
     pub seed: u64,
-    /// Evaluation threads used.
+    /// Evaluation threads used, over every rank of an MPI job.
     pub threads: usize,
     /// Wall-clock seconds, over every session of a resumed run (the time lost to an
     /// interruption after its last checkpoint aside).
@@ -495,7 +509,8 @@ fn beats(performance: f64, best: Option<&Best>) -> bool {
     best.is_none_or(|b| rank_key(performance) > rank_key(b.performance))
 }
 
-/// Runs or resumes (see [`Control`]) `experiment` on `problem` in the folder `out`.
+/// Runs or resumes (see [`Control`]) `experiment` on `problem` in the folder `out`, on
+/// `run.threads` threads of this process.
 pub fn run_with(
     experiment: &Experiment,
     problem: &dyn Problem,
@@ -503,13 +518,28 @@ pub fn run_with(
     observer: &mut dyn Observer,
     control: Control,
 ) -> Result<Summary, RunError> {
-    let started = Instant::now();
-    problem.check()?;
-    let encoding = &experiment.encoding;
     let evaluator = Evaluator::new(experiment.threads).map_err(|e| RunError::Threads {
         threads: experiment.threads,
         message: e.to_string(),
     })?;
+    run_using(experiment, problem, out, observer, control, &evaluator)
+}
+
+/// [`run_with`], its episodes run by `evaluator` (this process's threads, or the ranks of
+/// an MPI job): the outputs are the same bits whatever runs them. If the evaluator loses
+/// a generation midway, the run writes a checkpoint of its state before that generation
+/// and ends with [`RunError::Interrupted`].
+pub fn run_using(
+    experiment: &Experiment,
+    problem: &dyn Problem,
+    out: &Path,
+    observer: &mut dyn Observer,
+    control: Control,
+    evaluator: &dyn Episodes,
+) -> Result<Summary, RunError> {
+    let started = Instant::now();
+    problem.check()?;
+    let encoding = &experiment.encoding;
     let schedule = Schedule::new(
         experiment.seed,
         problem.variation_space().clone(),
@@ -586,12 +616,63 @@ pub fn run_with(
         (experiment.algorithm.candidates_per_generation() * experiment.nve) as u64
     };
     let experiment_fingerprint = fingerprint(experiment);
+    // The checkpoint of the run after `generation` generations.
+    let checkpoint = |search: &AnySearch,
+                      generation: u64,
+                      evaluations: u64,
+                      best: &Option<Best>,
+                      last_generation: &Option<LastGeneration>,
+                      csv: &mut Records|
+     -> Result<(), RunError> {
+        csv.sync()?;
+        Checkpoint {
+            rone: env!("CARGO_PKG_VERSION").into(),
+            experiment: experiment_fingerprint.clone(),
+            generation,
+            evaluations,
+            seconds: seconds(),
+            search: search.clone(),
+            best: best.clone(),
+            last_generation: last_generation.clone(),
+            csv_bytes: csv.bytes,
+            csv_hash: csv.hash,
+        }
+        .write(out)?;
+        Ok(())
+    };
+    // An evaluation's error; a lost generation first checkpoints the run as `before`
+    // (the search before the generation) holds it.
+    let interrupted = |error: EvaluationError,
+                       before: Option<&AnySearch>,
+                       generation: u64,
+                       evaluations: u64,
+                       best: &Option<Best>,
+                       last_generation: &Option<LastGeneration>,
+                       csv: &mut Records|
+     -> RunError {
+        match (error, before) {
+            (EvaluationError::Episode(e), _) => RunError::Episode(e),
+            (EvaluationError::Lost(why), Some(search)) => {
+                match checkpoint(search, generation, evaluations, best, last_generation, csv) {
+                    Ok(()) => RunError::Interrupted {
+                        why,
+                        folder: out.to_path_buf(),
+                        generations: generation,
+                    },
+                    Err(e) => e,
+                }
+            }
+            (EvaluationError::Lost(why), None) => RunError::Episode(EpisodeError(why)),
+        }
+    };
     let every = experiment.file.run.checkpoint_every as u64;
     let interval = experiment.file.run.checkpoint_seconds;
     let mut last_checkpoint = Instant::now();
     let mut epoch = schedule.epoch(generation);
     let mut matrix = schedule.evaluation_matrix(generation);
+    let keep_before = evaluator.can_lose_work();
     loop {
+        let before = keep_before.then(|| search.clone());
         let mut candidates = search.ask(&mut stream(experiment.seed, "ask", generation));
         let told = candidates.len();
         candidates.extend(search.extra_candidate());
@@ -604,7 +685,20 @@ pub fn run_with(
             epoch = schedule.epoch(generation);
             matrix = schedule.evaluation_matrix(generation);
         }
-        let returns = evaluator.evaluate(problem, encoding, &candidates, &matrix)?;
+        let lost = |error, csv: &mut Records| {
+            interrupted(
+                error,
+                before.as_ref(),
+                generation,
+                budget.used(),
+                &best,
+                &last_generation,
+                csv,
+            )
+        };
+        let returns = evaluator
+            .evaluate(problem, encoding, &candidates, &matrix)
+            .map_err(|e| lost(e, &mut csv))?;
         budget.charge(returns.episodes());
         let fitness = returns.aggregate(experiment.aggregation);
         let champion = ranking(&fitness)[0];
@@ -613,12 +707,24 @@ pub fn run_with(
             &mut stream(experiment.seed, "tell", generation),
         );
         let performance = if every_generation {
-            let post = evaluator.evaluate(
-                problem,
-                encoding,
-                &candidates[champion..=champion],
-                &post_matrix,
-            )?;
+            let post = evaluator
+                .evaluate(
+                    problem,
+                    encoding,
+                    &candidates[champion..=champion],
+                    &post_matrix,
+                )
+                .map_err(|e| {
+                    interrupted(
+                        e,
+                        before.as_ref(),
+                        generation,
+                        budget.used() - returns.episodes(),
+                        &best,
+                        &last_generation,
+                        &mut csv,
+                    )
+                })?;
             budget.charge(post.episodes());
             let performance = experiment.aggregation.of(post.row(0));
             keep_if_better(
@@ -668,20 +774,14 @@ pub fn run_with(
             || (every > 0 && generation % every == 0)
             || (interval > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= interval);
         if due {
-            csv.sync()?;
-            Checkpoint {
-                rone: env!("CARGO_PKG_VERSION").into(),
-                experiment: experiment_fingerprint.clone(),
+            checkpoint(
+                &search,
                 generation,
-                evaluations: budget.used(),
-                seconds: seconds(),
-                search: search.clone(),
-                best: best.clone(),
-                last_generation: last_generation.clone(),
-                csv_bytes: csv.bytes,
-                csv_hash: csv.hash,
-            }
-            .write(out)?;
+                budget.used(),
+                &best,
+                &last_generation,
+                &mut csv,
+            )?;
             last_checkpoint = Instant::now();
         }
         if stop {
@@ -691,8 +791,24 @@ pub fn run_with(
             });
         }
     }
-    if let Some(last) = last_generation {
-        let post = evaluator.evaluate(problem, encoding, &last.candidates, &post_matrix)?;
+    // Lost at the end, the run checkpoints its state after the last generation: resumed,
+    // it goes straight to this final post-evaluation and test.
+    let (best_before, used_before) = (best.clone(), budget.used());
+    let mut lost_at_end = |error| {
+        interrupted(
+            error,
+            Some(&search),
+            generation,
+            used_before,
+            &best_before,
+            &last_generation,
+            &mut csv,
+        )
+    };
+    if let Some(last) = &last_generation {
+        let post = evaluator
+            .evaluate(problem, encoding, &last.candidates, &post_matrix)
+            .map_err(&mut lost_at_end)?;
         budget.charge(post.episodes());
         let performance = post.aggregate(experiment.aggregation);
         let chosen = ranking(&performance)[0];
@@ -711,12 +827,14 @@ pub fn run_with(
     let best = best.expect("validation guarantees that the first generation fits in the budget");
     let test = if experiment.test_episodes > 0 {
         let matrix = schedule.test_matrix(experiment.test_episodes);
-        let scores = evaluator.evaluate(
-            problem,
-            encoding,
-            std::slice::from_ref(&best.genotype),
-            &matrix,
-        )?;
+        let scores = evaluator
+            .evaluate(
+                problem,
+                encoding,
+                std::slice::from_ref(&best.genotype),
+                &matrix,
+            )
+            .map_err(&mut lost_at_end)?;
         Some(ScoreSummary::of(scores.row(0)))
     } else {
         None
@@ -732,7 +850,7 @@ pub fn run_with(
         best_evaluations: best.evaluations,
         test,
         seed: experiment.seed,
-        threads: experiment.threads,
+        threads: evaluator.threads(),
         seconds: seconds(),
     };
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");

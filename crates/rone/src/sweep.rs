@@ -563,19 +563,40 @@ impl Sweep {
         stop: Option<&AtomicBool>,
     ) -> Result<SweepReport, SweepError> {
         self.prepare(out)?;
-        let mut todo = Vec::new();
-        let (mut skipped, mut resumed, mut redone) = (0, 0, 0);
-        let mine: Vec<_> = self
-            .runs
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| shard.holds(*i))
-            .map(|(_, run)| run)
-            .collect();
-        for (sweep_run, experiment) in &mine {
+        let pending = self.pending(out, shard)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs.max(1))
+            .build()
+            .map_err(|_| SweepError::Threads(jobs))?;
+        pool.install(|| {
+            pending
+                .runs
+                .par_iter()
+                .try_for_each(|run| self.run_one(out, run, stop))
+        })?;
+        Ok(pending.report)
+    }
+
+    /// The runs of `shard` still to do in the prepared folder `out` ([`Sweep::prepare`]),
+    /// and the report of running them.
+    pub fn pending(&self, out: &Path, shard: Shard) -> Result<Pending, SweepError> {
+        let mut runs = Vec::new();
+        let mut report = SweepReport {
+            shard: (shard != Shard::WHOLE).then(|| shard.to_string()),
+            runs: 0,
+            skipped: 0,
+            resumed: 0,
+            redone: 0,
+            ran: 0,
+        };
+        for (index, (sweep_run, experiment)) in self.runs.iter().enumerate() {
+            if !shard.holds(index) {
+                continue;
+            }
+            report.runs += 1;
             let folder = out.join(&sweep_run.name);
             if finished(&folder, experiment) {
-                skipped += 1;
+                report.skipped += 1;
                 continue;
             }
             // Continued in place if it is this run's; otherwise started again.
@@ -584,52 +605,82 @@ impl Sweep {
                 has_config(&folder, experiment)
             };
             if resume && Checkpoint::path(&folder).exists() {
-                resumed += 1;
+                report.resumed += 1;
             } else if folder.exists() {
-                redone += 1;
+                report.redone += 1;
             }
-            todo.push((sweep_run, experiment, folder, resume));
+            runs.push(PendingRun { index, resume });
         }
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs.max(1))
-            .build()
-            .map_err(|_| SweepError::Threads(jobs))?;
-        let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
-        pool.install(|| {
-            todo.par_iter()
-                .try_for_each(|(sweep_run, experiment, folder, resume)| {
-                    if stopped() {
-                        return Err(SweepError::Stopped(out.to_path_buf()));
-                    }
-                    let failed = |source| match source {
-                        RunError::Stopped { .. } => SweepError::Stopped(out.to_path_buf()),
-                        source => SweepError::Run {
-                            name: sweep_run.name.clone(),
-                            source,
-                        },
-                    };
-                    if !resume {
-                        create_run_folder(folder, true).map_err(failed)?;
-                    }
-                    let control = Control {
-                        resume: *resume,
-                        stop,
-                    };
-                    let problem = experiment.file.problem.build();
-                    run_with(experiment, problem.as_ref(), folder, &mut (), control)
-                        .map_err(failed)?;
-                    Ok::<(), SweepError>(())
-                })
-        })?;
-        Ok(SweepReport {
-            shard: (shard != Shard::WHOLE).then(|| shard.to_string()),
-            runs: mine.len(),
-            skipped,
-            resumed,
-            redone,
-            ran: todo.len(),
-        })
+        report.ran = runs.len();
+        Ok(Pending { runs, report })
     }
+
+    /// Runs (or resumes) the pending run `run` in the folder `out`, on its experiment's
+    /// threads, stopping at the end of a generation with a checkpoint when `stop` is set.
+    pub fn run_one(
+        &self,
+        out: &Path,
+        run: &PendingRun,
+        stop: Option<&AtomicBool>,
+    ) -> Result<(), SweepError> {
+        let (sweep_run, experiment) =
+            self.runs
+                .get(run.index)
+                .ok_or_else(|| SweepError::Invalid {
+                    origin: out.display().to_string(),
+                    message: format!("the sweep has no run {}", run.index),
+                })?;
+        run_in(out, &sweep_run.name, experiment, run.resume, stop)
+    }
+}
+
+/// Runs `experiment`, the sweep's run `name`, in its folder in the sweep folder `out`: a
+/// new one, or with `resume` the one there, continued; stops at the end of a generation
+/// with a checkpoint when `stop` is set, or before it starts if it is already set.
+pub fn run_in(
+    out: &Path,
+    name: &str,
+    experiment: &Experiment,
+    resume: bool,
+    stop: Option<&AtomicBool>,
+) -> Result<(), SweepError> {
+    if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+        return Err(SweepError::Stopped(out.to_path_buf()));
+    }
+    let folder = out.join(name);
+    let failed = |source| match source {
+        RunError::Stopped { .. } => SweepError::Stopped(out.to_path_buf()),
+        source => SweepError::Run {
+            name: name.to_string(),
+            source,
+        },
+    };
+    if !resume {
+        create_run_folder(&folder, true).map_err(failed)?;
+    }
+    let control = Control { resume, stop };
+    let problem = experiment.file.problem.build();
+    run_with(experiment, problem.as_ref(), &folder, &mut (), control).map_err(failed)?;
+    Ok(())
+}
+
+/// A run of a sweep still to do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PendingRun {
+    /// Its index in the sweep's runs.
+    pub index: usize,
+    /// Whether it continues the folder it has (from its checkpoint, if any), rather than
+    /// start in a new one.
+    pub resume: bool,
+}
+
+/// The runs of a sweep (or shard) still to do ([`Sweep::pending`]).
+#[derive(Clone, Debug)]
+pub struct Pending {
+    /// The runs, in the sweep's order.
+    pub runs: Vec<PendingRun>,
+    /// What running them all reports.
+    pub report: SweepReport,
 }
 
 /// A Slurm job array that runs a sweep, one shard per array task ([`slurm_script`]).

@@ -45,7 +45,7 @@ pub struct VariationSpace {
 }
 
 /// One sampled environmental condition: the initial state of one episode.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Conditions {
     /// One value per parameter of the variation space, in its order.
     pub values: Vec<f64>,
