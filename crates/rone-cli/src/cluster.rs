@@ -3,12 +3,14 @@
 //! spread over the ranks ([`rone_mpi`]); the other ranks serve it. A job of one rank,
 //! and a binary started without a launcher, run as the ordinary binary.
 
-use crate::{Command, execute, exit_status, say_error, stop_on_signals};
+use crate::{Command, STOPPED, execute, exit_status, say_error, stop_flag};
 use rone::run::RunError;
 use rone_mpi::sweep::SweepRanksError;
 use rone_mpi::transport::Mpi;
 use rone_mpi::{MpiError, Transport, quit_all, serve};
 use std::process::ExitCode;
+use std::time::Duration;
+use std::sync::atomic::Ordering;
 
 /// Whether an MPI launcher started this process (Open MPI's mpirun, or a PMI/PMIx
 /// launcher such as Slurm's srun): only then is MPI initialized.
@@ -31,7 +33,8 @@ pub fn main(command: Command) -> ExitCode {
         return exit_status(execute(command, None));
     }
     if mpi.rank() > 0 {
-        let stop = match stop_on_signals() {
+        // Rank 0 says what a signal does; under mpirun every rank gets it.
+        let stop = match stop_flag(false) {
             Ok(stop) => stop,
             Err(e) => {
                 eprintln!("error: rank {}: {e}", mpi.rank());
@@ -39,7 +42,7 @@ pub fn main(command: Command) -> ExitCode {
             }
         };
         return match serve(&mpi, Some(stop)) {
-            Ok(()) => ExitCode::SUCCESS,
+            Ok(()) => end(&mpi, ExitCode::SUCCESS),
             Err(e) => {
                 eprintln!("error: rank {}: {e}", mpi.rank());
                 mpi.abort(1)
@@ -52,10 +55,24 @@ pub fn main(command: Command) -> ExitCode {
             "error: only rone run and rone sweep spread over the ranks of an MPI job; run this \
              command without mpirun"
         );
-        return ExitCode::FAILURE;
+        return end(&mpi, ExitCode::FAILURE);
+    }
+    // Under MPI a signal ends the generation at once (see the error it ends with), so
+    // the ordinary binary's "stopping at the end of this generation" is not said.
+    if let Err(e) = stop_flag(false) {
+        quit_all(&mpi);
+        eprintln!("error: {e}");
+        return end(&mpi, ExitCode::FAILURE);
     }
     let result = execute(command, Some(&mpi));
+    let signalled = stop_flag(true).is_ok_and(|stop| stop.load(Ordering::SeqCst));
     match &result {
+        // Stopped by a signal midway through a generation, with a checkpoint.
+        Err(error) if signalled && interrupted(error) => {
+            eprintln!("{error}");
+            quit_all(&mpi);
+            end(&mpi, ExitCode::from(STOPPED))
+        }
         // A rank is lost: ending normally would wait for it; end every rank at once.
         Err(error) if lost_a_rank(error) => {
             say_error(error);
@@ -63,15 +80,34 @@ pub fn main(command: Command) -> ExitCode {
         }
         _ => {
             quit_all(&mpi);
-            exit_status(result)
+            end(&mpi, exit_status(result))
         }
     }
+}
+
+/// Ends this rank with `status` once its messages are delivered; if they cannot be (a
+/// rank is gone), ends the job at once.
+fn end(mpi: &Mpi, status: ExitCode) -> ExitCode {
+    if mpi.flush(Duration::from_secs(10)) {
+        status
+    } else {
+        eprintln!(
+            "error: rank {}: messages to another rank were not delivered in 10 s; ending the job",
+            mpi.rank()
+        );
+        mpi.abort(1)
+    }
+}
+
+/// Whether `error` ended a run midway through a generation, with a checkpoint.
+fn interrupted(error: &anyhow::Error) -> bool {
+    matches!(error.downcast_ref(), Some(RunError::Interrupted { .. }))
 }
 
 /// Whether `error` means a rank is gone or cannot be trusted to end when told.
 fn lost_a_rank(error: &anyhow::Error) -> bool {
     let broken = |e: &MpiError| matches!(e, MpiError::Silent { .. } | MpiError::Protocol(_));
-    matches!(error.downcast_ref(), Some(RunError::Interrupted { .. }))
+    interrupted(error)
         || error.downcast_ref().is_some_and(broken)
         || matches!(error.downcast_ref(), Some(SweepRanksError::Mpi(e)) if broken(e))
 }

@@ -301,6 +301,11 @@ const STOPPED: u8 = 75;
 /// signal's number), which leaves the last checkpoint valid. A thread says on the terminal
 /// that the stop is coming.
 fn stop_on_signals() -> Result<&'static AtomicBool> {
+    stop_flag(true)
+}
+
+/// [`stop_on_signals`], saying on the terminal that the stop is coming if `say`.
+fn stop_flag(say: bool) -> Result<&'static AtomicBool> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     static STOP: std::sync::LazyLock<Arc<AtomicBool>> =
         std::sync::LazyLock::new(|| Arc::new(AtomicBool::new(false)));
@@ -318,14 +323,16 @@ fn stop_on_signals() -> Result<&'static AtomicBool> {
             )?;
             signal_hook::flag::register(signal, Arc::clone(&STOP))?;
         }
-        std::thread::spawn(|| {
-            while !STOP.load(Ordering::SeqCst) {
-                std::thread::sleep(std::time::Duration::from_millis(100));
-            }
-            eprintln!(
-                "\nstopping at the end of this generation, with a checkpoint (a second signal stops at once)"
-            );
-        });
+        if say {
+            std::thread::spawn(|| {
+                while !STOP.load(Ordering::SeqCst) {
+                    std::thread::sleep(std::time::Duration::from_millis(100));
+                }
+                eprintln!(
+                    "\nstopping at the end of this generation, with a checkpoint (a second signal stops at once)"
+                );
+            });
+        }
         Ok(())
     });
     if let Err(e) = registered {

@@ -3,8 +3,7 @@
 //! [`Transport`] is all the protocol needs: send to a rank, and look (without waiting)
 //! for a message from any. [`Local`] carries it over in-process channels, one per rank,
 //! for the tests; `Mpi` (the `mpi` feature) over MPI point-to-point messages through
-//! rsmpi. Sends are MPI's standard sends; the protocol keeps them from deadlocking by
-//! sending large messages (a generation's genotypes) only to ranks that owe it nothing.
+//! rsmpi, whose sends never wait.
 
 use std::sync::Mutex;
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, TryRecvError, channel};
@@ -115,13 +114,25 @@ pub use self::mpi_transport::Mpi;
 mod mpi_transport {
     use super::Transport;
     use mpi::point_to_point::{Destination, MatchedReceiveVec, Source};
+    use mpi::request::{Request, StaticScope};
     use mpi::topology::{Communicator, SimpleCommunicator};
     use mpi::{Rank, Threading};
+    use std::cell::RefCell;
+    use std::time::{Duration, Instant};
+
+    /// A message on its way: MPI owns its bytes until the send completes.
+    struct Sending {
+        request: Request<'static, [u8], StaticScope>,
+        bytes: *mut [u8],
+    }
 
     /// The ranks of an MPI job (`MPI_COMM_WORLD`), only this process's main thread
-    /// calling MPI (`MPI_THREAD_FUNNELED`).
+    /// calling MPI (`MPI_THREAD_FUNNELED`). Sends never wait (`MPI_Isend`): a large
+    /// message to a rank that died or hangs would otherwise block rank 0 for good, out
+    /// of reach of its silence limit and its signals.
     pub struct Mpi {
         world: SimpleCommunicator,
+        sending: RefCell<Vec<Sending>>,
         // Finalizes MPI when dropped, after the communicator.
         _universe: mpi::environment::Universe,
     }
@@ -131,6 +142,7 @@ mod mpi_transport {
             f.debug_struct("Mpi")
                 .field("rank", &self.rank())
                 .field("size", &self.size())
+                .field("sending", &self.sending.borrow().len())
                 .finish()
         }
     }
@@ -142,6 +154,7 @@ mod mpi_transport {
                 .ok_or("MPI is already initialized")?;
             Ok(Mpi {
                 world: universe.world(),
+                sending: RefCell::new(Vec::new()),
                 _universe: universe,
             })
         }
@@ -149,6 +162,39 @@ mod mpi_transport {
         /// Ends every rank of the job at once (`MPI_Abort`), with exit status `code`.
         pub fn abort(&self, code: i32) -> ! {
             self.world.abort(code)
+        }
+
+        /// Waits up to `limit` for every message sent to be delivered, so that MPI can
+        /// end normally; `false` if some were not (their rank is gone: abort instead).
+        pub fn flush(&self, limit: Duration) -> bool {
+            let started = Instant::now();
+            while !self.progress() {
+                if started.elapsed() > limit {
+                    return false;
+                }
+                std::thread::sleep(super::POLL);
+            }
+            true
+        }
+
+        /// Completes the sends that are done, freeing their bytes; whether none is left.
+        fn progress(&self) -> bool {
+            let mut sending = self.sending.borrow_mut();
+            let pending = std::mem::take(&mut *sending);
+            for message in pending {
+                match message.request.test() {
+                    Ok(_) => {
+                        // SAFETY: the bytes were leaked from a box for this send alone,
+                        // which MPI has completed: nothing refers to them any more.
+                        drop(unsafe { Box::from_raw(message.bytes) });
+                    }
+                    Err(request) => sending.push(Sending {
+                        request,
+                        bytes: message.bytes,
+                    }),
+                }
+            }
+            sending.is_empty()
         }
     }
 
@@ -162,10 +208,22 @@ mod mpi_transport {
         }
 
         fn send(&self, to: usize, bytes: &[u8]) {
-            self.world.process_at_rank(to as Rank).send(bytes);
+            self.progress();
+            let bytes: &'static mut [u8] = Box::leak(bytes.to_vec().into_boxed_slice());
+            let pointer: *mut [u8] = bytes;
+            // SAFETY: the bytes live until `progress` sees the send completed.
+            let request = self
+                .world
+                .process_at_rank(to as Rank)
+                .immediate_send(StaticScope, unsafe { &*pointer });
+            self.sending.borrow_mut().push(Sending {
+                request,
+                bytes: pointer,
+            });
         }
 
         fn try_receive(&self) -> Option<(usize, Vec<u8>)> {
+            self.progress();
             let probed = self.world.any_process().immediate_matched_probe()?;
             let (bytes, status) = probed.matched_receive_vec::<u8>();
             Some((status.source_rank() as usize, bytes))
