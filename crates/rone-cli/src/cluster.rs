@@ -9,8 +9,8 @@ use rone_mpi::sweep::SweepRanksError;
 use rone_mpi::transport::Mpi;
 use rone_mpi::{MpiError, Transport, quit_all, serve};
 use std::process::ExitCode;
-use std::time::Duration;
 use std::sync::atomic::Ordering;
+use std::time::Duration;
 
 /// Whether an MPI launcher started this process (Open MPI's mpirun, or a PMI/PMIx
 /// launcher such as Slurm's srun): only then is MPI initialized.

@@ -151,8 +151,8 @@ fn shell_words(line: &str) -> Vec<String> {
     words
 }
 
-/// The `rone` commands of the shell code blocks of `text`, with their line numbers
-/// (lines ending in `\` joined to the next).
+/// The `rone` commands of the shell code blocks of `text` (under `mpirun` or `srun`
+/// too), with their line numbers (lines ending in `\` joined to the next).
 fn commands(text: &str) -> Vec<(usize, Vec<String>)> {
     let mut found = Vec::new();
     let mut pending: Option<(usize, String)> = None;
@@ -164,8 +164,15 @@ fn commands(text: &str) -> Vec<(usize, Vec<String>)> {
             continue;
         }
         let words = shell_words(&joined);
-        if words.first().is_some_and(|w| w == "rone") {
-            found.push((number, words));
+        // `rone …`, or `rone …` under an MPI launcher (`mpirun -np 4 rone …`).
+        let launched = words.first().is_some_and(|w| w == "mpirun" || w == "srun");
+        let start = if launched {
+            words.iter().position(|w| w == "rone")
+        } else {
+            words.first().is_some_and(|w| w == "rone").then_some(0)
+        };
+        if let Some(start) = start {
+            found.push((number, words[start..].to_vec()));
         }
     }
     found
@@ -230,15 +237,16 @@ fn the_checks_find_broken_links_and_bad_commands() {
     let text = "# Page\n[ok](other.md#a-code-heading-yes) [gone](missing.md) \
                 [bad](other.md#nope) [self](#page) `[not](a-link)` [web](https://x.invalid)\n\
                 ```sh\nrone run --seed 3 \\\n  --set 'problem.variant=classic-markov'  # a comment\n\
-                rone run --no-such-flag\ncargo test\n```\n[in](code.md) ok\n";
+                rone run --no-such-flag\nmpirun -np 2 rone run --bad-mpi-flag\ncargo test\n```\n\
+                [in](code.md) ok\n";
     std::fs::write(&page, text).unwrap();
     let broken = broken_links(&page, text);
     assert_eq!(broken.len(), 3, "{broken:?}");
     assert!(broken[0].contains("missing.md") && broken[0].contains(":2:"));
     assert!(broken[1].contains("#nope"));
-    assert!(broken[2].contains("code.md") && broken[2].contains(":9:"));
+    assert!(broken[2].contains("code.md") && broken[2].contains(":10:"));
     let found = commands(text);
-    assert_eq!(found.len(), 2);
+    assert_eq!(found.len(), 3);
     assert_eq!(
         found[0],
         (
@@ -257,6 +265,8 @@ fn the_checks_find_broken_links_and_bad_commands() {
     );
     assert!(parse_error(&found[0].1).is_none());
     assert!(parse_error(&found[1].1).unwrap().contains("--no-such-flag"));
+    assert_eq!(found[2].1[0], "rone", "under mpirun: {:?}", found[2].1);
+    assert!(parse_error(&found[2].1).unwrap().contains("--bad-mpi-flag"));
     assert_eq!(
         shell_words(r#"a "b c" d\ e '#x' '&' &"#),
         ["a", "b c", "d e", "#x", "&"]

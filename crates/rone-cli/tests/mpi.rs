@@ -174,6 +174,27 @@ fn a_hung_rank_ends_the_run_after_the_silence_limit_and_its_checkpoint_resumes()
     );
 }
 
+/// An `mpirun` that is ended, with its ranks, if the test fails before it ends.
+struct Job(std::process::Child);
+
+impl Drop for Job {
+    fn drop(&mut self) {
+        if self.0.try_wait().ok().flatten().is_none() {
+            // mpirun ends its ranks on SIGTERM (with SIGKILL for those that do not end).
+            unsafe { libc::kill(self.0.id() as i32, libc::SIGTERM) };
+            let asked = Instant::now();
+            while self.0.try_wait().ok().flatten().is_none() {
+                if asked.elapsed() > Duration::from_secs(20) {
+                    let _ = self.0.kill();
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// Sends `signal` to rank `rank` of a three-rank run a hundred generations in, checks
 /// that the run ends within a minute with a checkpoint and a message saying how to
 /// resume, resumes it on two ranks and checks the bits against an uninterrupted run on
@@ -190,7 +211,7 @@ fn interrupt_rank(rank: usize, signal: i32) -> String {
     );
     assert!(reference.status.success(), "{}", stderr(&reference));
 
-    let mut job = mpirun(3)
+    let mut job = Job(mpirun(3)
         .args(with_settings(
             &["run", "-q", "--threads", "1", "--out", "interrupted"],
             &settings,
@@ -200,7 +221,8 @@ fn interrupt_rank(rank: usize, signal: i32) -> String {
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap();
+        .unwrap());
+    let job = &mut job.0;
     let csv = dir.path().join("interrupted/generations.csv");
     let started = Instant::now();
     while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 100 {

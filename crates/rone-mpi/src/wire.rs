@@ -102,8 +102,8 @@ pub enum Report {
     Alive,
 }
 
-/// The conditions of a job: sent with it, or one of the last [`KEPT_MATRICES`] sent
-/// (a generation's matrix stays for many, the post-evaluation's for the whole run).
+/// The conditions of a job: sent with it, or one of the [`KEPT_MATRICES`] used last (a
+/// generation's matrix stays for 1/F generations, the post-evaluation's for the run).
 #[derive(Debug, Serialize, Deserialize)]
 pub enum Matrix {
     /// New: keep it as number `id`.
@@ -120,11 +120,11 @@ pub enum Matrix {
     },
 }
 
-/// Matrices of conditions each rank keeps, the oldest forgotten first.
+/// Matrices of conditions each rank keeps, the one used longest ago forgotten first.
 pub const KEPT_MATRICES: usize = 4;
 
-/// The last [`KEPT_MATRICES`] matrices sent (rank 0) or received (the others), in the
-/// same order on both sides.
+/// The [`KEPT_MATRICES`] matrices used last, as rank 0 sends them and the other ranks
+/// receive them: both sides keep and forget in the same order.
 #[derive(Debug, Default)]
 pub struct Matrices {
     kept: std::collections::VecDeque<(u64, std::sync::Arc<Vec<Conditions>>)>,
@@ -134,8 +134,14 @@ pub struct Matrices {
 impl Matrices {
     /// How rank 0 sends `conditions`: by number if kept, else as new (and kept).
     pub fn send(&mut self, conditions: &[Conditions]) -> Matrix {
-        if let Some((id, _)) = self.kept.iter().find(|(_, c)| c.as_slice() == conditions) {
-            return Matrix::Kept { id: *id };
+        if let Some(at) = self
+            .kept
+            .iter()
+            .position(|(_, c)| c.as_slice() == conditions)
+        {
+            let id = self.kept[at].0;
+            self.used(at);
+            return Matrix::Kept { id };
         }
         let id = self.next_id;
         self.next_id += 1;
@@ -154,14 +160,21 @@ impl Matrices {
                 self.keep(id, std::sync::Arc::clone(&conditions));
                 Some(conditions)
             }
-            Matrix::Kept { id } => self
-                .kept
-                .iter()
-                .find(|(kept, _)| *kept == id)
-                .map(|(_, c)| std::sync::Arc::clone(c)),
+            Matrix::Kept { id } => {
+                let at = self.kept.iter().position(|(kept, _)| *kept == id)?;
+                Some(std::sync::Arc::clone(&self.used(at).1))
+            }
         }
     }
 
+    /// Marks the matrix at `at` as used last.
+    fn used(&mut self, at: usize) -> &(u64, std::sync::Arc<Vec<Conditions>>) {
+        let entry = self.kept.remove(at).expect("a kept matrix");
+        self.kept.push_back(entry);
+        self.kept.back().expect("just kept")
+    }
+
+    /// Keeps a new matrix, forgetting the one used longest ago if it must.
     fn keep(&mut self, id: u64, conditions: std::sync::Arc<Vec<Conditions>>) {
         if self.kept.len() == KEPT_MATRICES {
             self.kept.pop_front();
@@ -247,4 +260,52 @@ pub fn encode<T: Serialize>(message: &T) -> Vec<u8> {
 pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8], from: usize) -> Result<T, String> {
     ciborium::from_reader(bytes)
         .map_err(|e| format!("rank {from} sent a message that is not rone's protocol ({e})"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn matrix(seed: u64) -> Vec<Conditions> {
+        vec![Conditions {
+            values: vec![0.5],
+            episode_seed: seed,
+        }]
+    }
+
+    #[test]
+    fn both_sides_keep_and_forget_the_same_matrices() {
+        let (mut rank0, mut rank1) = (Matrices::default(), Matrices::default());
+        let post = matrix(0);
+        let mut sent = 0;
+        // The post-evaluation's matrix, used every generation, is never forgotten while
+        // a new generation matrix comes each time (F = 1).
+        for generation in 1..=20 {
+            for conditions in [matrix(generation), post.clone()] {
+                let order = rank0.send(&conditions);
+                sent += matches!(order, Matrix::New { .. }) as usize;
+                let round_trip = encode(&order);
+                let received = rank1.receive(decode(&round_trip, 0).unwrap()).unwrap();
+                assert_eq!(*received, conditions);
+            }
+        }
+        assert_eq!(sent, 21);
+        // A number no longer kept (generation 1's matrix) is refused, not guessed.
+        assert!(rank1.receive(Matrix::Kept { id: 0 }).is_none());
+    }
+
+    #[test]
+    fn parameter_vectors_travel_as_their_bits() {
+        let genotype = Genotype::Vector(vec![0.1, -0.0, f64::MIN_POSITIVE, 1e300, f64::NAN]);
+        let bytes = encode(&WireGenotype::from(&genotype));
+        let back: Genotype = decode::<WireGenotype>(&bytes, 0).unwrap().into();
+        let bits = |g: &Genotype| match g {
+            Genotype::Vector(v) => v.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            Genotype::Neat(_) => unreachable!(),
+        };
+        assert_eq!(bits(&back), bits(&genotype));
+        assert!(bytes.len() < 5 * 8 + 16, "{} bytes", bytes.len());
+        let broken = decode::<WireGenotype>(&bytes[..bytes.len() - 3], 0);
+        assert!(broken.is_err());
+    }
 }

@@ -107,3 +107,22 @@ fn an_episode_becomes_a_page_and_a_car_is_sent_to_torcs_trace() {
     assert!(matches!(e, ReplayError::CarRacing(_)), "{e}");
     assert!(!dir.path().join("car.html").exists());
 }
+
+#[test]
+fn the_study_sweep_files_in_examples_are_what_reproduce_runs() {
+    // A cluster runs them with rone sweep (mpirun or a Slurm array); rone reproduce then
+    // finds every run finished and writes the study's report.
+    for (study, file) in [
+        (Study::Table1, "table1.toml"),
+        (Study::Table2, "table2.toml"),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/studies")
+            .join(file);
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            study.sweep(1.0, study.replications()),
+            "{file} differs from what rone reproduce writes: regenerate it"
+        );
+    }
+}

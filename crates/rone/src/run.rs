@@ -27,6 +27,14 @@
 //! `best.json` rewritten from its best, and every later generation is the one an
 //! uninterrupted run would have run, so the files come out byte for byte the same. When
 //! the run ends its checkpoint is removed, after `summary.json` is written.
+//!
+//! **Episodes elsewhere.** The loop asks an [`Episodes`] for its matrices: this
+//! process's threads ([`run_with`]) or the ranks of an MPI job ([`run_using`] with the
+//! `rone-mpi` crate's cluster), with the same bits. One that can lose a generation
+//! midway (a rank dies or stops answering) makes the loop keep the search's state from
+//! before each generation; on the loss it writes a checkpoint of the run as it was before
+//! that generation and ends with [`RunError::Interrupted`], so that no score is made up
+//! and resuming reruns the generation.
 
 pub use crate::aggregation::ScoreSummary;
 use crate::aggregation::mean;
