@@ -211,6 +211,35 @@ fn score_block(
     Ok(scores)
 }
 
+/// What a rank other than 0 tells rank 0, and when it last did: a rank at work says it
+/// is alive every [`HEARTBEAT`] it has said nothing else.
+pub(crate) struct Voice<'a> {
+    transport: &'a dyn Transport,
+    said: Instant,
+}
+
+impl<'a> Voice<'a> {
+    pub(crate) fn new(transport: &'a dyn Transport) -> Self {
+        Voice {
+            transport,
+            said: Instant::now(),
+        }
+    }
+
+    /// Tells rank 0 `report`.
+    pub(crate) fn say(&mut self, report: &Report) {
+        self.transport.send(0, &encode(report));
+        self.said = Instant::now();
+    }
+
+    /// Says it is alive if it is `busy` and has said nothing for a heartbeat.
+    pub(crate) fn keep_alive(&mut self, busy: bool) {
+        if busy && self.said.elapsed() >= HEARTBEAT {
+            self.say(&Report::Alive);
+        }
+    }
+}
+
 /// The next task of a queue shared by a rank's threads, or `None` once it is closed.
 pub(crate) fn next_task<T>(queue: &Mutex<Receiver<T>>) -> Option<T> {
     queue
@@ -553,7 +582,7 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
         let mut current: Option<Arc<Job>> = None;
         let mut matrices = Matrices::default();
         let mut busy = 0usize;
-        let mut said = Instant::now();
+        let mut voice = Voice::new(transport);
         let mut active = Instant::now();
         let result = 'serve: loop {
             while let Some((rank, bytes)) = transport.try_receive() {
@@ -620,16 +649,12 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
                             why: e.to_string(),
                         },
                     };
-                    transport.send(0, &encode(&report));
-                    said = Instant::now();
+                    voice.say(&report);
                 }
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => std::thread::sleep(POLL),
             }
-            if busy > 0 && said.elapsed() >= HEARTBEAT {
-                transport.send(0, &encode(&Report::Alive));
-                said = Instant::now();
-            }
+            voice.keep_alive(busy > 0);
         };
         drop(to_threads);
         result

@@ -3,9 +3,9 @@
 //! threads; the runs not yet finished are handed out one at a time as ranks finish
 //! theirs, so that long and short runs balance.
 
-use crate::cluster::{MpiError, Peer, enlist, next_task};
+use crate::cluster::{MpiError, Peer, Voice, enlist, next_task};
 use crate::transport::{POLL, Transport};
-use crate::wire::{HEARTBEAT, Order, Report, decode, encode};
+use crate::wire::{Order, Report, decode, encode};
 use rone::config::Experiment;
 use rone::sweep::{PendingRun, Shard, Sweep, SweepError, SweepReport, run_in};
 use std::path::Path;
@@ -225,7 +225,7 @@ pub(crate) fn serve_sweep(
         }
         drop(ran);
         let mut busy = 0usize;
-        let mut said = Instant::now();
+        let mut voice = Voice::new(transport);
         let result = 'serve: loop {
             while let Some((rank, bytes)) = transport.try_receive() {
                 match decode(&bytes, rank) {
@@ -257,16 +257,12 @@ pub(crate) fn serve_sweep(
                         stopped: matches!(result, Err(SweepError::Stopped(_))),
                         error: result.err().map(|e| e.to_string()),
                     };
-                    transport.send(0, &encode(&report));
-                    said = Instant::now();
+                    voice.say(&report);
                 }
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => std::thread::sleep(POLL),
             }
-            if busy > 0 && said.elapsed() >= HEARTBEAT {
-                transport.send(0, &encode(&Report::Alive));
-                said = Instant::now();
-            }
+            voice.keep_alive(busy > 0);
         };
         drop(to_threads);
         result
