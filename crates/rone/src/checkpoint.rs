@@ -318,6 +318,10 @@ impl Checkpoint {
                 }
                 neat.check(spec.inputs, spec.outputs)?;
             }
+            (AnySearch::RestartingCmaes(state), AnySearch::RestartingCmaes(new), _) => {
+                // A restart changes λ, so the state's shape is checked against its own.
+                state.check(new)?;
+            }
             (state, new, _) => {
                 let shape = |s: &AnySearch| ciborium::Value::serialized(s).ok();
                 if shape(state)

@@ -22,12 +22,13 @@ use crate::aggregation::mean;
 use crate::config::{Algorithm, AlgorithmConfig, ConfigError, ControllerConfig, from_name};
 use crate::functions::median;
 use crate::net::{Controller, NetworkKind, NetworkSpec};
+use crate::optim::Restart;
 use crate::optim::shaping::ranking;
 use crate::problems::classic::{
     SOLVED_STEPS, STANDARD_START, balances, classic_pole, generalisation, gruau_fitness,
 };
 use crate::problems::double_pole::{DoublePole, Variant};
-use crate::search::{Encoding, NeatSpec, Search};
+use crate::search::{AnySearch, Encoding, NeatSpec, Search};
 use crate::seed::stream;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -123,6 +124,9 @@ pub struct ClassicRun {
     pub evaluations_spent: u64,
     /// Generations run.
     pub generations: u64,
+    /// Each restart (CMA-ES with `restarts` set).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub restarts: Vec<Restart>,
 }
 
 /// What `rone classic` prints.
@@ -253,19 +257,21 @@ impl Classic {
             .search(&self.encoding, &mut stream(seed, "init", 0));
         let mut spent = 0u64;
         let mut generation = 0u64;
-        let result = |evaluations, generalisation, spent, generations| ClassicRun {
-            seed,
-            evaluations,
-            generalisation,
-            evaluations_spent: spent,
-            generations,
-        };
+        let result =
+            |evaluations, generalisation, spent, generations, search: &AnySearch| ClassicRun {
+                seed,
+                evaluations,
+                generalisation,
+                evaluations_spent: spent,
+                generations,
+                restarts: search.restarts().to_vec(),
+            };
         loop {
             let mut candidates = search.ask(&mut stream(seed, "ask", generation));
             let told = candidates.len();
             candidates.extend(search.extra_candidate());
             if spent + candidates.len() as u64 > self.max_evaluations {
-                return result(None, None, spent, generation);
+                return result(None, None, spent, generation, &search);
             }
             let mut fitness = Vec::with_capacity(candidates.len());
             for (i, candidate) in candidates.iter().enumerate() {
@@ -275,7 +281,7 @@ impl Classic {
                     let generalisation = (self.task == Task::Dpv)
                         .then(|| generalisation(&poles.short, controller.as_mut()));
                     let at = spent + i as u64 + 1;
-                    return result(Some(at), generalisation, at, generation + 1);
+                    return result(Some(at), generalisation, at, generation + 1, &search);
                 }
                 fitness.push(f);
             }
@@ -287,7 +293,7 @@ impl Classic {
                 if balances(&poles.long, controller.as_mut(), STANDARD_START) {
                     let count = generalisation(&poles.short, controller.as_mut());
                     if count >= DPNV_GENERALISATION {
-                        return result(Some(spent), Some(count), spent, generation);
+                        return result(Some(spent), Some(count), spent, generation, &search);
                     }
                 }
             }

@@ -4,7 +4,7 @@
 //! function, summarised by the evaluations each needed to reach a target.
 
 use crate::config::{Algorithm, AlgorithmConfig, from_name};
-use crate::optim::Optimizer;
+use crate::optim::{Optimizer, Restart};
 use crate::seed::{Rng, stream};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -86,7 +86,7 @@ mod tests {
 }
 
 /// How one minimisation run went.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Minimisation {
     /// Function evaluations until the best value first reached the target, if it did.
     pub evaluations_to_target: Option<u64>,
@@ -94,6 +94,8 @@ pub struct Minimisation {
     pub evaluations: u64,
     /// The best value found.
     pub best_value: f64,
+    /// The optimizer's restarts (with restarts only).
+    pub restarts: Vec<Restart>,
 }
 
 /// Minimises `function` with `optimizer` (which maximises, so it is told `−f`), drawing
@@ -123,6 +125,7 @@ pub fn minimise(
                 evaluations_to_target: Some(evaluations),
                 evaluations,
                 best_value,
+                restarts: optimizer.restarts().to_vec(),
             };
         }
         generation += 1;
@@ -131,6 +134,7 @@ pub fn minimise(
         evaluations_to_target: None,
         evaluations,
         best_value,
+        restarts: optimizer.restarts().to_vec(),
     }
 }
 
@@ -167,6 +171,10 @@ pub struct BenchmarkRun {
     pub evaluations: u64,
     /// The best value found.
     pub final_value: f64,
+    /// Each restart (with `restarts` set): when, why the run before it ended, its λ
+    /// and σ0.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub restarts: Vec<Restart>,
 }
 
 /// A benchmark's result, as `rone functions` prints it.
@@ -240,6 +248,7 @@ impl Benchmark {
                     evaluations_to_target: m.evaluations_to_target,
                     evaluations: m.evaluations,
                     final_value: m.best_value,
+                    restarts: m.restarts,
                 }
             })
             .collect();

@@ -46,6 +46,7 @@ use crate::files::{
     CONFIG_LIMIT, FolderError, RESULT_LIMIT, ReadError, TABLE_LIMIT, read_text, remove_run_folder,
     run_folder_files, sync_folder, write_atomically,
 };
+use crate::optim::Restart;
 use crate::optim::shaping::{rank_key, ranking};
 use crate::problems::{EpisodeError, Problem};
 use crate::schedule::{Budget, Schedule};
@@ -234,6 +235,10 @@ pub struct Summary {
     /// Wall-clock seconds, over every session of a resumed run (the time lost to an
     /// interruption after its last checkpoint aside).
     pub seconds: f64,
+    /// Each restart of CMA-ES with `algorithm.restarts` set: the generation it came
+    /// after, the criterion that ended the run before it, its λ and σ0.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub restarts: Vec<Restart>,
 }
 
 /// Told of each generation as it finishes (a progress bar, a log).
@@ -618,11 +623,6 @@ pub fn run_using(
         };
     let seconds = || before + started.elapsed().as_secs_f64();
     let every_generation = experiment.post_evaluation == PostEvaluation::Best;
-    let reserve = if every_generation {
-        0
-    } else {
-        (experiment.algorithm.candidates_per_generation() * experiment.nve) as u64
-    };
     let experiment_fingerprint = fingerprint(experiment);
     // The checkpoint of the run after `generation` generations.
     let checkpoint = |search: &AnySearch,
@@ -686,6 +686,13 @@ pub fn run_using(
         candidates.extend(search.extra_candidate());
         let post_cost = if every_generation { experiment.nve } else { 0 };
         let cost = (candidates.len() * experiment.nee + post_cost) as u64;
+        // Post-evaluating the last generation's candidates at the end needs room for
+        // this generation's (their number may change with restarts).
+        let reserve = if every_generation {
+            0
+        } else {
+            (candidates.len() * experiment.nve) as u64
+        };
         if !budget.fits(cost + reserve) {
             break;
         }
@@ -860,6 +867,7 @@ pub fn run_using(
         seed: experiment.seed,
         threads: evaluator.threads(),
         seconds: seconds(),
+        restarts: search.restarts().to_vec(),
     };
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
     let summary_path = out.join("summary.json");

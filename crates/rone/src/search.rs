@@ -12,7 +12,7 @@ use crate::neat::network::NeatNetwork;
 use crate::neat::population::Neat;
 use crate::net::lockstep::{AnyLaneController, LaneNetwork, PerLane};
 use crate::net::{Controller, Network, NetworkSpec};
-use crate::optim::{Cmaes, OpenAiEs, Optimizer, Snes, Sss, Xnes};
+use crate::optim::{Cmaes, OpenAiEs, Optimizer, Restart, Restarting, Snes, Sss, Xnes};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -125,6 +125,9 @@ pub trait Search {
 
     /// The search's step size, for the record (none for NEAT).
     fn step_size(&self) -> Option<f64>;
+
+    /// The restarts so far (CMA-ES with restarts; none for the others).
+    fn restarts(&self) -> &[Restart];
 }
 
 /// The search of a run, whichever its algorithm: a value that serialises, so that a
@@ -138,6 +141,8 @@ pub enum AnySearch {
     Snes(Snes),
     /// CMA-ES.
     Cmaes(Cmaes),
+    /// CMA-ES with restarts (IPOP or BIPOP).
+    RestartingCmaes(Box<Restarting<Cmaes>>),
     /// SSS.
     Sss(Sss),
     /// OpenAI-ES.
@@ -154,6 +159,7 @@ macro_rules! with_optimizer {
             AnySearch::Xnes($o) => Some($body),
             AnySearch::Snes($o) => Some($body),
             AnySearch::Cmaes($o) => Some($body),
+            AnySearch::RestartingCmaes($o) => Some($body),
             AnySearch::Sss($o) => Some($body),
             AnySearch::OpenAiEs($o) => Some($body),
             AnySearch::Neat(_) => None,
@@ -193,5 +199,9 @@ impl Search for AnySearch {
 
     fn step_size(&self) -> Option<f64> {
         with_optimizer!(self, o => o.step_size())
+    }
+
+    fn restarts(&self) -> &[Restart] {
+        with_optimizer!(self, o => o.restarts()).unwrap_or(&[])
     }
 }

@@ -121,3 +121,44 @@ fn active_cmaes_is_faster_on_the_ellipsoid() {
         "active {active}, passive {passive}"
     );
 }
+
+/// IPOP and BIPOP CMA-ES on 10-D Rastrigin, the set-up of docs/algorithms.md (x0 = 3·1,
+/// σ0 = 2, target 1e-8; 10 seeds, from 1): every run solved, as pycma 4.6 solves
+/// every one (measured medians: pycma IPOP 60,833 and BIPOP 102,392 evaluations over
+/// 50 seeds; rone 81,930 and 124,748, and with active CMA, pycma's default, 54,940 and
+/// 79,643; on these 10 seeds IPOP needs at most 85,710 and BIPOP 215,069). Without
+/// restarts CMA-ES gets stuck in a local minimum (0 of these 10 within 200,000).
+#[test]
+fn cmaes_restarts_solve_rastrigin() {
+    let run = |settings: &[&str], max_evaluations| {
+        let mut settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
+        settings.push("sigma0=2".into());
+        let algorithm = AlgorithmConfig::from_settings("cmaes", &settings, "test")
+            .unwrap()
+            .resolve(10, "test")
+            .unwrap();
+        Benchmark {
+            algorithm,
+            function: Function::Rastrigin,
+            dim: 10,
+            runs: 10,
+            target: 1e-8,
+            max_evaluations,
+            x0: Some(3.0),
+            seed: 1,
+        }
+        .run()
+        .unwrap()
+    };
+    for strategy in ["ipop", "bipop"] {
+        let report = run(&[&format!("restarts={strategy}")], 10_000_000);
+        println!("{strategy}: median {:?}", report.median);
+        assert_eq!(report.solved, 10, "{strategy}: {:?}", report.runs);
+        assert!(
+            report.runs.iter().any(|r| !r.restarts.is_empty()),
+            "{strategy}: solved without a restart"
+        );
+    }
+    let plain = run(&[], 200_000);
+    assert!(plain.solved <= 3, "{:?}", plain.runs);
+}

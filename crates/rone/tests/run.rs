@@ -229,22 +229,32 @@ fn the_method_holds(algorithm: &[&str]) {
 
 #[test]
 fn same_seed_same_best_on_one_and_two_threads() {
-    for algorithm in ["algorithm.name=xnes", "algorithm.name=neat"] {
+    for algorithm in [
+        &["algorithm.name=xnes"][..],
+        &["algorithm.name=neat"],
+        &[
+            "algorithm.name=cmaes",
+            "algorithm.restarts=bipop",
+            "algorithm.max_generations=8",
+        ],
+    ] {
         same_seed_same_best(algorithm);
     }
 }
 
-fn same_seed_same_best(algorithm: &str) {
+fn same_seed_same_best(algorithm: &[&str]) {
     let outputs: Vec<(String, String)> = [1, 2]
         .iter()
         .map(|threads| {
-            let e = experiment(&[
-                algorithm,
+            let threads_key = format!("run.threads={threads}");
+            let mut overrides = algorithm.to_vec();
+            overrides.extend([
                 "method.budget=20000",
                 "method.nee=10",
                 "method.nve=50",
-                &format!("run.threads={threads}"),
+                &threads_key,
             ]);
+            let e = experiment(&overrides);
             let dir = tempfile::tempdir().unwrap();
             let summary = run(&e, dir.path(), &mut ()).unwrap();
             assert_eq!(summary.threads, *threads);
@@ -254,26 +264,27 @@ fn same_seed_same_best(algorithm: &str) {
         .collect();
     assert_eq!(
         outputs[0].0, outputs[1].0,
-        "{algorithm}: best.json differs between 1 and 2 threads"
+        "{algorithm:?}: best.json differs between 1 and 2 threads"
     );
     assert_eq!(
         outputs[0].1, outputs[1].1,
-        "{algorithm}: generations.csv differs between 1 and 2 threads"
+        "{algorithm:?}: generations.csv differs between 1 and 2 threads"
     );
     // And a different seed gives a different run.
-    let e = experiment(&[
-        algorithm,
+    let mut overrides = algorithm.to_vec();
+    overrides.extend([
         "method.budget=20000",
         "method.nee=10",
         "method.nve=50",
         "run.seed=2",
     ]);
+    let e = experiment(&overrides);
     let dir = tempfile::tempdir().unwrap();
     run(&e, dir.path(), &mut ()).unwrap();
     assert_ne!(
         std::fs::read_to_string(dir.path().join("best.json")).unwrap(),
         outputs[0].0,
-        "{algorithm}"
+        "{algorithm:?}"
     );
 }
 
@@ -420,6 +431,11 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
             "run.checkpoint_every=0",
             "run.checkpoint_seconds=0",
         ],
+        &[
+            "algorithm.name=cmaes",
+            "algorithm.restarts=bipop",
+            "algorithm.max_generations=5",
+        ],
     ] {
         let mut all = vec![
             "method.nee=3",
@@ -476,4 +492,64 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
             "{settings:?}"
         );
     }
+}
+
+#[test]
+fn restarts_keep_the_budget_exact_and_grow_the_population_within_one_run() {
+    let e = experiment(&[
+        "algorithm.name=cmaes",
+        "algorithm.restarts=ipop",
+        "algorithm.max_generations=4",
+        "controller.hidden=3",
+        "method.nee=3",
+        "method.nve=5",
+        "method.test_episodes=0",
+        "method.budget=4000",
+        "run.threads=1",
+    ]);
+    let lambda0 = e.algorithm.candidates_per_generation();
+    let dir = tempfile::tempdir().unwrap();
+    let recorder = Recorder {
+        inner: DoublePole::new(&DoublePoleConfig::default()),
+        calls: Mutex::new(Vec::new()),
+    };
+    let summary = run_on(&e, &recorder, dir.path(), &mut ()).unwrap();
+    let episodes = recorder.calls.into_inner().unwrap().len() as u64;
+    assert_eq!(summary.evaluations, episodes);
+    // Every run lasts 4 generations, then the population doubles.
+    let populations: Vec<usize> = (0..summary.generations)
+        .map(|g| lambda0 << (g / 4).min(9))
+        .collect();
+    let restarts: Vec<(u64, usize)> = summary
+        .restarts
+        .iter()
+        .map(|r| (r.generation, r.population))
+        .collect();
+    let expected: Vec<(u64, usize)> = (1..)
+        .map(|k| (4 * k, lambda0 << k))
+        .take_while(|(g, _)| *g < summary.generations)
+        .collect();
+    assert!(expected.len() >= 2, "{restarts:?}");
+    assert_eq!(restarts, expected);
+    // The budget: each generation costs its λ·NEE + NVE, the one that would not fit is
+    // not started, and nothing else runs.
+    let csv = std::fs::read_to_string(dir.path().join("generations.csv")).unwrap();
+    let used: Vec<u64> = csv
+        .lines()
+        .skip(1)
+        .map(|row| row.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let mut total = 0;
+    for (g, lambda) in populations.iter().enumerate() {
+        total += (lambda * 3 + 5) as u64;
+        assert_eq!(used[g], total, "generation {g}");
+    }
+    assert_eq!(total, summary.evaluations);
+    let next = populations.len() as u64;
+    let next_cost = ((lambda0 << (next / 4).min(9)) * 3 + 5) as u64;
+    assert!(summary.evaluations <= 4000 && 4000 - summary.evaluations < next_cost);
+    // The run's config.toml is the same experiment, restarts included.
+    let config = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
+    assert!(config.contains("restarts = \"ipop\""), "{config}");
+    assert_eq!(Experiment::load(&config, "config.toml", &[]).unwrap(), e);
 }

@@ -14,9 +14,11 @@
 use super::{ConfigError, deserialize_section, parse_value, take_name};
 use crate::neat::genome::GenomeParams;
 use crate::neat::population::{Neat, NeatParams};
+use crate::optim::restarts::Start;
 use crate::optim::{
-    Cmaes, CmaesParams, Mutation, OpenAiEs, OpenAiEsParams, Optimizer, Snes, SnesParams, Sss,
-    SssParams, Variant, Xnes, XnesParams,
+    Cmaes, CmaesParams, Mutation, OpenAiEs, OpenAiEsParams, Optimizer, RestartParams,
+    RestartStrategy, Restarting, Snes, SnesParams, Sss, SssParams, Termination, Variant, Xnes,
+    XnesParams,
 };
 use crate::search::{AnySearch, Encoding};
 use crate::seed::Rng;
@@ -117,6 +119,35 @@ pub struct CmaesConfig {
     pub eigen_interval: Option<i64>,
     /// Half-width of the initial centre's uniform range (1; see the module docs).
     pub init_range: Option<f64>,
+    /// Restarts when a termination criterion ends a run: `none` (the default, the
+    /// paper's), `ipop` or `bipop` ([`crate::optim::restarts`]). With restarts, the keys
+    /// that depend on λ (`parents`, `c_sigma`, `d_sigma`, `c_c`, `c_1`, `c_mu`,
+    /// `eigen_interval`) take each run's defaults and may not be set.
+    pub restarts: Option<RestartStrategy>,
+    /// The most large-population restarts (9, pycma's); with restarts only, as the
+    /// keys below.
+    pub max_restarts: Option<i64>,
+    /// The factor by which a large restart multiplies the population (2).
+    pub population_increase: Option<f64>,
+    /// TolFun (1e-11; 0 turns a tolerance off).
+    pub tol_fun: Option<f64>,
+    /// TolFunHist (1e-12).
+    pub tol_fun_hist: Option<f64>,
+    /// TolX (1e-11).
+    pub tol_x: Option<f64>,
+    /// TolUpSigma (1e20).
+    pub tol_up_sigma: Option<f64>,
+    /// ConditionCov: the largest condition number of C (1e14).
+    pub tol_condition_cov: Option<f64>,
+    /// Stagnation's shortest history in generations (default 120 + 30n/λ of each run;
+    /// 0 turns it off).
+    pub tol_stagnation: Option<i64>,
+    /// The most generations of a run (default 100 + ⌊150(n+3)²/√λ⌋ of each run).
+    pub max_generations: Option<i64>,
+    /// NoEffectAxis (true).
+    pub no_effect_axis: Option<bool>,
+    /// NoEffectCoord (true).
+    pub no_effect_coord: Option<bool>,
 }
 
 /// SSS keys, as the fields of [`SssParams`].
@@ -209,6 +240,16 @@ pub struct NeatConfig {
     pub recurrent: Option<bool>,
     /// The bias unit's constant value (1.0).
     pub bias_input: Option<f64>,
+    /// The factor on a stagnant species' fitness: 0 (section 4.1) gives it no
+    /// offspring unless it holds the population's best genome; the NEAT reference
+    /// code's 0.01 shrinks every stagnant species instead (0).
+    pub stagnation_penalty: Option<f64>,
+    /// Delta coding after this many generations without a new population best (the
+    /// NEAT reference code: 20); 0 never (0).
+    pub delta_coding: Option<i64>,
+    /// Probability that a crossover averages matching genes' weights (the NEAT
+    /// reference code: 0.4) (0).
+    pub mate_average: Option<f64>,
 }
 
 /// An optimizer with every parameter resolved. It serialises (tagged by `name`, the
@@ -234,11 +275,14 @@ pub enum Algorithm {
     },
     /// CMA-ES, its mean uniform in ±`init_range`.
     Cmaes {
-        /// The parameters.
+        /// The parameters (of the first run, with restarts).
         #[serde(flatten)]
         params: CmaesParams,
         /// Half-width of the initial mean's range.
         init_range: f64,
+        /// The restarts, if any.
+        #[serde(flatten)]
+        restarts: Option<RestartParams>,
     },
     /// SSS, its parents uniform in ±`weight_range`.
     Sss {
@@ -447,7 +491,9 @@ impl AlgorithmConfig {
                     default.eigen_interval as usize,
                     1,
                 )? as u64;
+                let restarts = resolve_restarts(x, &check)?;
                 Algorithm::Cmaes {
+                    restarts,
                     params: CmaesParams {
                         variant,
                         population,
@@ -598,6 +644,22 @@ impl AlgorithmConfig {
                             recurrent: x.recurrent.unwrap_or(g.recurrent),
                         },
                         bias_input: check.finite("bias_input", x.bias_input, default.bias_input)?,
+                        stagnation_penalty: check.probability(
+                            "stagnation_penalty",
+                            x.stagnation_penalty,
+                            default.stagnation_penalty,
+                        )?,
+                        delta_coding: check.count(
+                            "delta_coding",
+                            x.delta_coding,
+                            default.delta_coding as usize,
+                            0,
+                        )? as u64,
+                        mate_average: check.probability(
+                            "mate_average",
+                            x.mate_average,
+                            default.mate_average,
+                        )?,
                     },
                 }
             }
@@ -629,7 +691,21 @@ impl Algorithm {
     /// The `[algorithm]` section with every value filled in.
     pub fn to_config(&self) -> AlgorithmConfig {
         let value = serde_json::to_value(self).expect("an algorithm always serialises");
-        serde_json::from_value(value).expect("resolved parameters carry the section's keys")
+        let mut config: AlgorithmConfig =
+            serde_json::from_value(value).expect("resolved parameters carry the section's keys");
+        // With restarts, the keys that depend on λ are each run's own, not the section's.
+        if let AlgorithmConfig::Cmaes(c) = &mut config
+            && c.restarts.is_some_and(|r| r != RestartStrategy::None)
+        {
+            c.parents = None;
+            c.c_sigma = None;
+            c.d_sigma = None;
+            c.c_c = None;
+            c.c_1 = None;
+            c.c_mu = None;
+            c.eigen_interval = None;
+        }
+        config
     }
 
     /// The search for controllers of `encoding` (which
@@ -663,6 +739,7 @@ impl Algorithm {
             AnySearch::Xnes(o) => Box::new(o),
             AnySearch::Snes(o) => Box::new(o),
             AnySearch::Cmaes(o) => Box::new(o),
+            AnySearch::RestartingCmaes(o) => o,
             AnySearch::Sss(o) => Box::new(o),
             AnySearch::OpenAiEs(o) => Box::new(o),
             AnySearch::Neat(_) => unreachable!("a vector search is not NEAT"),
@@ -690,8 +767,26 @@ impl Algorithm {
             Algorithm::Snes { params, init_range } => {
                 AnySearch::Snes(Snes::new(centre(*init_range), params.clone()))
             }
-            Algorithm::Cmaes { params, init_range } => {
-                AnySearch::Cmaes(Cmaes::new(centre(*init_range), params.clone()))
+            Algorithm::Cmaes {
+                params,
+                init_range,
+                restarts,
+            } => {
+                let first = Cmaes::new(centre(*init_range), params.clone());
+                match restarts {
+                    None => AnySearch::Cmaes(first),
+                    Some(restarts) => {
+                        let start = match start {
+                            Some(x0) => Start::Fixed(x0.to_vec()),
+                            None => Start::Uniform(*init_range),
+                        };
+                        AnySearch::RestartingCmaes(Box::new(Restarting::new(
+                            first,
+                            restarts.clone(),
+                            start,
+                        )))
+                    }
+                }
             }
             Algorithm::OpenAiEs { params, init_range } => {
                 AnySearch::OpenAiEs(OpenAiEs::new(centre(*init_range), params.clone()))
@@ -700,6 +795,82 @@ impl Algorithm {
             Algorithm::Neat { .. } => return None,
         })
     }
+}
+
+/// The restart settings of a CMA-ES section, none without restarts; the keys that
+/// depend on λ are refused with restarts, and the restart keys without.
+fn resolve_restarts(x: &CmaesConfig, check: &Check) -> Result<Option<RestartParams>, ConfigError> {
+    let strategy = x.restarts.unwrap_or_default();
+    let restart_keys = [
+        ("max_restarts", x.max_restarts.is_some()),
+        ("population_increase", x.population_increase.is_some()),
+        ("tol_fun", x.tol_fun.is_some()),
+        ("tol_fun_hist", x.tol_fun_hist.is_some()),
+        ("tol_x", x.tol_x.is_some()),
+        ("tol_up_sigma", x.tol_up_sigma.is_some()),
+        ("tol_condition_cov", x.tol_condition_cov.is_some()),
+        ("tol_stagnation", x.tol_stagnation.is_some()),
+        ("max_generations", x.max_generations.is_some()),
+        ("no_effect_axis", x.no_effect_axis.is_some()),
+        ("no_effect_coord", x.no_effect_coord.is_some()),
+    ];
+    if strategy == RestartStrategy::None {
+        if let Some((key, _)) = restart_keys.iter().find(|(_, set)| *set) {
+            return Err(check.invalid(
+                key,
+                "set",
+                "left out without restarts (set algorithm.restarts = \"ipop\" or \"bipop\")",
+            ));
+        }
+        return Ok(None);
+    }
+    let per_run_keys = [
+        ("parents", x.parents.is_some()),
+        ("c_sigma", x.c_sigma.is_some()),
+        ("d_sigma", x.d_sigma.is_some()),
+        ("c_c", x.c_c.is_some()),
+        ("c_1", x.c_1.is_some()),
+        ("c_mu", x.c_mu.is_some()),
+        ("eigen_interval", x.eigen_interval.is_some()),
+    ];
+    if let Some((key, _)) = per_run_keys.iter().find(|(_, set)| *set) {
+        return Err(check.invalid(
+            key,
+            "set",
+            "left out with restarts: each run takes the default for its own population",
+        ));
+    }
+    let default = Termination::default();
+    let tolerance = |key, value, default| check.non_negative(key, value, default);
+    let generations = |key, value: Option<i64>, min| -> Result<Option<u64>, ConfigError> {
+        value
+            .map(|v| check.count(key, Some(v), 0, min).map(|v| v as u64))
+            .transpose()
+    };
+    let increase = check.positive("population_increase", x.population_increase, 2.0)?;
+    if increase < 1.0 {
+        return Err(check.invalid("population_increase", increase, "a number ≥ 1"));
+    }
+    Ok(Some(RestartParams {
+        restarts: strategy,
+        max_restarts: check.count("max_restarts", x.max_restarts, 9, 0)? as u64,
+        population_increase: increase,
+        termination: Termination {
+            tol_fun: tolerance("tol_fun", x.tol_fun, default.tol_fun)?,
+            tol_fun_hist: tolerance("tol_fun_hist", x.tol_fun_hist, default.tol_fun_hist)?,
+            tol_x: tolerance("tol_x", x.tol_x, default.tol_x)?,
+            tol_up_sigma: tolerance("tol_up_sigma", x.tol_up_sigma, default.tol_up_sigma)?,
+            tol_condition_cov: tolerance(
+                "tol_condition_cov",
+                x.tol_condition_cov,
+                default.tol_condition_cov,
+            )?,
+            tol_stagnation: generations("tol_stagnation", x.tol_stagnation, 0)?,
+            max_generations: generations("max_generations", x.max_generations, 1)?,
+            no_effect_axis: x.no_effect_axis.unwrap_or(default.no_effect_axis),
+            no_effect_coord: x.no_effect_coord.unwrap_or(default.no_effect_coord),
+        },
+    }))
 }
 
 /// The most any count of an `[algorithm]` section (a population, parents, samples) may

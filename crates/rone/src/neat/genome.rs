@@ -399,12 +399,23 @@ impl Reach {
     }
 }
 
+/// How a crossover combines the two parents.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Mating {
+    /// The parents' fitness is equal.
+    pub equal: bool,
+    /// Matching genes get the mean of the parents' weights (the NEAT reference code's
+    /// `mate_multipoint_avg`) rather than one parent's at random.
+    pub average: bool,
+}
+
 /// Crossover (section 3.2): genes are aligned by innovation number; a matching gene
-/// comes from either parent at random, and is disabled with probability 0.75 if it is
-/// disabled in either parent (else enabled); disjoint and excess genes come from the
-/// fitter parent `fitter`, or, when `equal` fitness, from either parent with
-/// probability ½ each.
-pub fn crossover(fitter: &Genome, other: &Genome, equal: bool, rng: &mut Rng) -> Genome {
+/// comes from either parent at random (or, `average`, from the fitter with the mean of
+/// the two weights), and is disabled with probability 0.75 if it is disabled in either
+/// parent (else enabled); disjoint and excess genes come from the fitter parent
+/// `fitter`, or, when `equal` fitness, from either parent with probability ½ each.
+pub fn crossover(fitter: &Genome, other: &Genome, mating: Mating, rng: &mut Rng) -> Genome {
+    let equal = mating.equal;
     let mut connections = Vec::new();
     let (mut i, mut j) = (0, 0);
     let (a, b) = (&fitter.connections, &other.connections);
@@ -417,7 +428,16 @@ pub fn crossover(fitter: &Genome, other: &Genome, equal: bool, rng: &mut Rng) ->
         match order {
             std::cmp::Ordering::Equal => {
                 let (x, y) = (a[i], b[j]);
-                let mut gene = if rng.random::<bool>() { x } else { y };
+                let mut gene = if mating.average {
+                    ConnectionGene {
+                        weight: 0.5 * (x.weight + y.weight),
+                        ..x
+                    }
+                } else if rng.random::<bool>() {
+                    x
+                } else {
+                    y
+                };
                 if !x.enabled || !y.enabled {
                     gene.enabled = rng.random::<f64>() >= 0.75;
                 }
@@ -685,7 +705,11 @@ pub(crate) mod tests {
             let a = grown(seed, 30, &mut innovations);
             let b = grown(seed + 100, 30, &mut innovations);
             for equal in [false, true] {
-                let child = crossover(&a, &b, equal, &mut stream(seed, "x", 0));
+                let mating = Mating {
+                    equal,
+                    average: false,
+                };
+                let child = crossover(&a, &b, mating, &mut stream(seed, "x", 0));
                 is_well_formed(&child);
                 for c in &child.connections {
                     let from_a = a.connections.iter().find(|g| g.innovation == c.innovation);
@@ -715,7 +739,13 @@ pub(crate) mod tests {
         b.connections[0].enabled = false;
         let trials = 4000;
         let disabled = (0..trials)
-            .filter(|&t| !crossover(&a, &b, false, &mut stream(t, "x", 0)).connections[0].enabled)
+            .filter(|&t| {
+                let mating = Mating {
+                    equal: false,
+                    average: false,
+                };
+                !crossover(&a, &b, mating, &mut stream(t, "x", 0)).connections[0].enabled
+            })
             .count() as f64;
         let p = 0.75;
         let se = (p * (1.0 - p) / trials as f64).sqrt();
@@ -723,5 +753,34 @@ pub(crate) mod tests {
             (disabled / trials as f64 - p).abs() < 4.0 * se,
             "{disabled}"
         );
+    }
+
+    #[test]
+    fn averaging_crossover_takes_the_mean_of_matching_weights() {
+        let params = params();
+        let mut a = Genome::initial(3, 1, &params, &mut stream(1, "a", 0));
+        let mut b = Genome::initial(3, 1, &params, &mut stream(1, "b", 0));
+        for (c, w) in a.connections.iter_mut().zip([1.0, -2.0, 0.5, 3.0]) {
+            c.weight = w;
+        }
+        for (c, w) in b.connections.iter_mut().zip([3.0, 2.0, -0.5, 1.0]) {
+            c.weight = w;
+        }
+        let mating = Mating {
+            equal: false,
+            average: true,
+        };
+        let child = crossover(&a, &b, mating, &mut stream(1, "x", 0));
+        let weights: Vec<f64> = child.connections.iter().map(|c| c.weight).collect();
+        assert_eq!(weights, [2.0, 0.0, 0.0, 2.0]);
+        // Without averaging, each weight is one parent's.
+        let mating = Mating {
+            equal: false,
+            average: false,
+        };
+        let child = crossover(&a, &b, mating, &mut stream(1, "x", 0));
+        for (i, c) in child.connections.iter().enumerate() {
+            assert!(c.weight == a.connections[i].weight || c.weight == b.connections[i].weight);
+        }
     }
 }

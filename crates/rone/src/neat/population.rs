@@ -7,7 +7,7 @@
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
 //! fitness and breeds the next population.
 
-use super::genome::{Genome, GenomeParams, Innovations, crossover, distance};
+use super::genome::{Genome, GenomeParams, Innovations, Mating, crossover, distance};
 use crate::optim::shaping::{rank_key, ranking};
 use crate::seed::Rng;
 use rand::RngExt as _;
@@ -48,6 +48,36 @@ pub struct NeatParams {
     pub genome: GenomeParams,
     /// The bias unit's constant value (1.0).
     pub bias_input: f64,
+    /// The factor on the fitness of a species that has stagnated: 0 (the default,
+    /// section 4.1) gives it no offspring unless it holds the population's best genome;
+    /// the NEAT reference code multiplies the fitness of every stagnant species by 0.01
+    /// (its `adjust_fitness`), which shrinks it instead.
+    #[serde(default, skip_serializing_if = "is_off")]
+    pub stagnation_penalty: f64,
+    /// Delta coding (the NEAT reference code's `epoch`): after this many generations
+    /// without a new best fitness in the population, the two species with the best
+    /// genomes get half the offspring each, every one a copy of their champion (one
+    /// exact, the others with their weights mutated, or with probability 0.2 a new
+    /// connection); 0 (the default; section 4.1 has none) never. The reference code
+    /// uses its dropoff age + 5 = 20.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub delta_coding: u64,
+    /// Probability that a crossover averages the weights of matching genes (the NEAT
+    /// reference code's `mate_multipoint_avg_prob`, 0.4 in its experiments); 0 (the
+    /// default; section 3.2) takes each from either parent at random.
+    #[serde(default, skip_serializing_if = "is_off")]
+    pub mate_average: f64,
+}
+
+/// A probability or factor at 0, left out of a run's config.toml (the keys that came
+/// after version 0.1's first runs, so that the configuration of those runs still reads
+/// as theirs).
+fn is_off(value: &f64) -> bool {
+    *value == 0.0
+}
+
+fn is_zero(value: &u64) -> bool {
+    *value == 0
 }
 
 impl Default for NeatParams {
@@ -74,6 +104,9 @@ impl Default for NeatParams {
                 recurrent: true,
             },
             bias_input: 1.0,
+            stagnation_penalty: 0.0,
+            delta_coding: 0,
+            mate_average: 0.0,
         }
     }
 }
@@ -105,6 +138,15 @@ pub struct Neat {
     innovations: Innovations,
     generation: u64,
     next_species: u64,
+    /// The best fitness the population has had, and the generations since it was set
+    /// (delta coding).
+    #[serde(default = "no_record")]
+    record: (f64, u64),
+}
+
+/// No record yet.
+fn no_record() -> (f64, u64) {
+    (f64::NEG_INFINITY, 0)
 }
 
 impl Neat {
@@ -121,6 +163,7 @@ impl Neat {
             innovations: Innovations::new(inputs, outputs),
             generation: 0,
             next_species: 0,
+            record: no_record(),
         }
     }
 
@@ -216,14 +259,21 @@ impl Neat {
                 s.best_fitness = best;
                 s.improved = generation;
             }
-            let stagnant =
-                generation - s.improved >= p.stagnation && !s.members.contains(&champion);
+            let stagnant = generation - s.improved >= p.stagnation;
             // Explicit fitness sharing: adjusted fitness = fitness / species size.
             let adjusted: f64 =
                 s.members.iter().map(|&i| shifted(i)).sum::<f64>() / s.members.len() as f64;
-            shares.push(if stagnant { None } else { Some(adjusted) });
+            shares.push(share(
+                adjusted,
+                stagnant,
+                s.members.contains(&champion),
+                p.stagnation_penalty,
+            ));
         }
-        let offspring = allot(&shares, p.population);
+        let species_best: Vec<f64> = self.species.iter().map(|s| score[s.members[0]]).collect();
+        let delta_coded = self.delta_coding(score[champion], &species_best);
+        let delta_coding = delta_coded.is_some();
+        let offspring = delta_coded.unwrap_or_else(|| allot(&shares, p.population));
         // The next population.
         self.innovations.next_generation();
         let mut next = Vec::with_capacity(p.population);
@@ -232,6 +282,21 @@ impl Neat {
                 continue;
             }
             let mut made = 0;
+            if delta_coding {
+                // Delta coding: every offspring from the champion.
+                let champion = &self.population[s.members[0]];
+                next.push(champion.clone());
+                for _ in 1..count {
+                    let mut child = champion.clone();
+                    if p.add_connection == 0.0 || rng.random::<f64>() < 0.8 {
+                        child.mutate_weights(&p.genome, rng);
+                    } else {
+                        child.add_connection(&mut self.innovations, &p.genome, rng);
+                    }
+                    next.push(child);
+                }
+                continue;
+            }
             if s.members.len() > p.elitism_size {
                 next.push(self.population[s.members[0]].clone());
                 made += 1;
@@ -254,10 +319,14 @@ impl Neat {
                     } else {
                         (mother, father)
                     };
+                    let mating = Mating {
+                        equal: score[father] == score[mother],
+                        average: p.mate_average > 0.0 && rng.random::<f64>() < p.mate_average,
+                    };
                     crossover(
                         &self.population[fitter],
                         &self.population[other],
-                        score[father] == score[mother],
+                        mating,
                         rng,
                     )
                 };
@@ -286,6 +355,55 @@ impl Neat {
         debug_assert_eq!(next.len(), p.population);
         self.population = next;
         self.generation += 1;
+    }
+}
+
+impl Neat {
+    /// Delta coding's offspring per species, if this generation (whose best fitness is
+    /// `best`, and each species' `species_best`) is due for it: half the population to
+    /// the species with the best genome, the rest to the one with the second best (all
+    /// to the first if it is alone), and both count as improved now. Keeps the record
+    /// of the best fitness.
+    fn delta_coding(&mut self, best: f64, species_best: &[f64]) -> Option<Vec<usize>> {
+        let (record, since) = &mut self.record;
+        if best > *record {
+            (*record, *since) = (best, 0);
+        } else {
+            *since += 1;
+        }
+        let due = self.params.delta_coding;
+        if due == 0 || *since < due {
+            return None;
+        }
+        *since = 0;
+        let mut order: Vec<usize> = (0..self.species.len()).collect();
+        // Species are sorted by their best member, the earlier first on ties.
+        order.sort_by(|&a, &b| species_best[b].total_cmp(&species_best[a]).then(a.cmp(&b)));
+        let total = self.params.population;
+        let mut offspring = vec![0; self.species.len()];
+        match order[..] {
+            [only] => offspring[only] = total,
+            [first, second, ..] => {
+                offspring[first] = total / 2;
+                offspring[second] = total - total / 2;
+            }
+            [] => unreachable!("a told population has a species"),
+        }
+        for &s in &order[..order.len().min(2)] {
+            self.species[s].improved = self.generation;
+        }
+        Some(offspring)
+    }
+}
+
+/// A species' share of the offspring: its `adjusted` fitness, or, `stagnant`, none
+/// unless it `holds_champion` (a `penalty` of 0, section 4.1), or its fitness times
+/// `penalty` (the reference code).
+fn share(adjusted: f64, stagnant: bool, holds_champion: bool, penalty: f64) -> Option<f64> {
+    match (stagnant, penalty > 0.0) {
+        (false, _) => Some(adjusted),
+        (true, true) => Some(adjusted * penalty),
+        (true, false) => holds_champion.then_some(adjusted),
     }
 }
 
@@ -340,6 +458,55 @@ mod tests {
             assert_eq!(counts.iter().sum::<usize>(), total);
             assert_eq!(counts[1], 0);
         }
+    }
+
+    #[test]
+    fn a_stagnant_species_keeps_a_hundredth_of_its_share_with_the_penalty() {
+        // Section 4.1: no offspring, unless it holds the population's best.
+        assert_eq!(share(1.0, true, false, 0.0), None);
+        assert_eq!(share(1.0, true, true, 0.0), Some(1.0));
+        // The reference code: fitness × 0.01, the champion's species too.
+        assert_eq!(share(2.0, true, true, 0.01), Some(0.02));
+        assert_eq!(share(2.0, false, false, 0.01), Some(2.0));
+        // Shares 0.02 and 2 of 150: exact 1.485 and 148.515, floors 1 and 148, the one
+        // left to the larger remainder (0.515): 1 and 149.
+        assert_eq!(allot(&[Some(0.02), Some(2.0)], 150), vec![1, 149]);
+    }
+
+    #[test]
+    fn delta_coding_gives_the_two_best_species_half_each_from_their_champions() {
+        // Every genome its own species (δt tiny), no structural mutations, and weight
+        // mutations that leave the weights as they are: every offspring of delta coding
+        // is then its champion exactly.
+        let params = NeatParams {
+            population: 10,
+            threshold: 1e-9,
+            add_node: 0.0,
+            add_connection: 0.0,
+            delta_coding: 3,
+            genome: GenomeParams {
+                perturb_probability: 1.0,
+                perturbation: 0.0,
+                ..NeatParams::default().genome
+            },
+            ..NeatParams::default()
+        };
+        let mut neat = Neat::new(3, 1, params, &mut stream(4, "init", 0));
+        // Genome i has fitness i every generation: the record (9) is set in the first
+        // generation, and the third after it without a new record is due.
+        let fitness: Vec<f64> = (0..10).map(f64::from).collect();
+        for g in 0..3 {
+            neat.tell(&fitness, &mut stream(4, "tell", g));
+            assert_eq!(neat.record, (9.0, g), "generation {g}");
+        }
+        let before = neat.population.clone();
+        neat.tell(&fitness, &mut stream(4, "tell", 3));
+        assert_eq!(neat.record, (9.0, 0));
+        let copies = |i: usize| neat.population.iter().filter(|g| **g == before[i]).count();
+        assert_eq!((copies(9), copies(8)), (5, 5));
+        // Both species count as improved at that generation.
+        let improved: Vec<u64> = neat.species.iter().map(|s| s.improved).collect();
+        assert_eq!(improved, [3, 3]);
     }
 
     #[test]

@@ -23,6 +23,7 @@
 //! σ ≥ 10, `Σ|C_ij|/n ≥ 100`, or σ ≥ 5 with `Σ|C_ij|/n ≥ 20`.
 
 use crate::optim::linalg::{add_product, identity, product, symmetric_eigen, view, view_mut};
+use crate::optim::restarts::Restartable;
 use crate::optim::shaping::{lab_weights, ranking};
 use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
@@ -386,6 +387,73 @@ impl Optimizer for Cmaes {
 
     fn step_size(&self) -> f64 {
         self.sigma
+    }
+}
+
+/// What the restart criteria read: m, D and B of the last decomposition, C's diagonal
+/// and p_c; a restart keeps the variant and `active`, with the rates of its own λ.
+impl Restartable for Cmaes {
+    fn fresh(&self, mean: Vec<f64>, population: usize, sigma0: f64) -> Self {
+        let p = &self.params;
+        let mut params =
+            CmaesParams::for_population(mean.len(), p.variant, population, population / 2);
+        params.sigma0 = sigma0;
+        params.active = p.active;
+        Cmaes::new(mean, params)
+    }
+
+    fn population(&self) -> usize {
+        self.params.population
+    }
+
+    fn initial_step_size(&self) -> f64 {
+        self.params.sigma0
+    }
+
+    fn centre(&self) -> &[f64] {
+        &self.mean
+    }
+
+    fn axis_lengths(&self) -> &[f64] {
+        &self.d
+    }
+
+    fn axis(&self, i: usize) -> &[f64] {
+        let n = self.dim();
+        &self.b[i * n..(i + 1) * n]
+    }
+
+    fn coordinate_deviations(&self) -> Vec<f64> {
+        let n = self.dim();
+        (0..n)
+            .map(|i| self.sigma * self.covariance[i * n + i].max(0.0).sqrt())
+            .collect()
+    }
+
+    fn scaled_path(&self) -> Option<Vec<f64>> {
+        Some(self.p_c.iter().map(|p| self.sigma * p).collect())
+    }
+
+    fn check_shape(&self, n: usize) -> Result<(), String> {
+        let lambda = self.params.population;
+        let sizes = [
+            (self.mean.len(), n),
+            (self.covariance.len(), n * n),
+            (self.b.len(), n * n),
+            (self.d.len(), n),
+            (self.p_sigma.len(), n),
+            (self.p_c.len(), n),
+            (self.weights.len(), lambda),
+        ];
+        let asked = |m: &[f64]| m.is_empty() || m.len() == n * lambda;
+        let parents_fit = (1..=lambda).contains(&self.params.parents);
+        if sizes.iter().all(|(a, b)| a == b) && asked(&self.z) && asked(&self.y) && parents_fit {
+            Ok(())
+        } else {
+            Err(format!(
+                "its CMA-ES state is not one of {n} parameters and population {lambda}"
+            ))
+        }
     }
 }
 

@@ -7,12 +7,14 @@
 //!
 //! The algorithms, each after one reference cited in its module: [`cmaes`] (CMA-ES),
 //! [`xnes`] (xNES), [`snes`] (sNES), [`sss`] (the stochastic steady state (μ+μ)
-//! strategy) and [`openai_es`] (OpenAI-ES). Where the paper's lab code differs from the
+//! strategy) and [`openai_es`] (OpenAI-ES); [`restarts`] restarts CMA-ES with a growing
+//! population (IPOP, BIPOP). Where the paper's lab code differs from the
 //! reference, the lab's form is a [`Variant`].
 
 pub mod cmaes;
 pub mod linalg;
 pub mod openai_es;
+pub mod restarts;
 pub mod shaping;
 pub mod snes;
 pub mod sss;
@@ -25,6 +27,7 @@ use serde::{Deserialize, Serialize};
 
 pub use cmaes::{Cmaes, CmaesParams};
 pub use openai_es::{OpenAiEs, OpenAiEsParams};
+pub use restarts::{Restart, RestartParams, RestartStrategy, Restarting, Termination};
 pub use snes::{Snes, SnesParams};
 pub use sss::{Mutation, Sss, SssParams};
 pub use xnes::{Xnes, XnesParams};
@@ -47,6 +50,11 @@ pub trait Optimizer: Send {
     /// distribution, when the algorithm evaluates it). None by default.
     fn extra_candidate(&self) -> Option<Vec<f64>> {
         None
+    }
+
+    /// The restarts so far, for a search that restarts ([`restarts`]); none by default.
+    fn restarts(&self) -> &[Restart] {
+        &[]
     }
 }
 
