@@ -9,7 +9,7 @@ use rone::config::{AlgorithmConfig, ControllerConfig, Experiment};
 use rone::eval::threads_or_cores;
 use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
-use rone::problems::car_racing::{CarRacing, CarRacingConfig, Gears, Torcs};
+use rone::problems::car_racing::{CarRacing, CarRacingConfig, CarSetup, Gears, Torcs};
 use rone::run::{
     Control, GenerationRecord, Observer, RunError, Start, prepare, run_using, run_with,
 };
@@ -150,6 +150,13 @@ enum TorcsCommand {
         /// Physics steps of 2 ms per episode.
         #[arg(long, default_value_t = 50_000)]
         steps: u64,
+        /// The car's setup: inferno (Inferno's own) or default (the car's).
+        #[arg(long, default_value = "inferno")]
+        setup: String,
+        /// Litres of fuel at the start (default: what Inferno loads for the race);
+        /// with --setup inferno.
+        #[arg(long)]
+        fuel: Option<f64>,
         /// TORCS processes at a time, 0 = one per core.
         #[arg(long, default_value_t = 0)]
         threads: usize,
@@ -681,6 +688,8 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
             seed,
             gears,
             steps,
+            setup,
+            fuel,
             threads,
         } => {
             anyhow::ensure!(
@@ -694,8 +703,28 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 &gears,
             )
             .map_err(anyhow::Error::msg)?;
+            let setup = rone::config::from_name(
+                "--setup",
+                &[
+                    ("inferno", CarSetup::Inferno),
+                    ("default", CarSetup::Default),
+                ],
+                &setup,
+            )
+            .map_err(anyhow::Error::msg)?;
+            if let Some(litres) = fuel {
+                anyhow::ensure!(
+                    litres > 0.0 && litres <= 85.0,
+                    "--fuel {litres}: expected litres in (0, 85], the tank of car2-trb1"
+                );
+                anyhow::ensure!(
+                    setup == CarSetup::Inferno,
+                    "--fuel: the car's default setup keeps its own fuel; use it with --setup inferno"
+                );
+            }
             let config = CarRacingConfig {
                 episode_steps: steps,
+                setup,
                 ..CarRacingConfig::default()
             };
             config.validate().map_err(|(key, value, expected)| {
@@ -705,6 +734,7 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 episodes,
                 seed,
                 gears,
+                fuel,
                 threads_or_cores(threads),
             )?;
             println!("{}", serde_json::to_string_pretty(&baseline)?);

@@ -697,6 +697,21 @@ fn torcs_check_baseline_and_trace() {
         &rone(&["torcs", "baseline", "--gears", "auto"], p),
         &["auto", "paper", "own"],
     );
+    fails_with(
+        &rone(&["torcs", "baseline", "--fuel", "90"], p),
+        &["--fuel 90", "(0, 85]"],
+    );
+    fails_with(
+        &rone(
+            &["torcs", "baseline", "--fuel", "20", "--setup", "default"],
+            p,
+        ),
+        &["--fuel", "--setup inferno"],
+    );
+    fails_with(
+        &rone(&["torcs", "baseline", "--setup", "race"], p),
+        &["race", "inferno", "default"],
+    );
     let output = rone(
         &[
             "torcs",

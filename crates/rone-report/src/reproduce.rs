@@ -632,7 +632,8 @@ pub fn table3(dir: &Path, threads: usize) -> Result<Table3, ReproduceError> {
             retest: rone::aggregation::mean(&scores),
         });
     }
-    let inferno = CarRacing::new(&car).inferno_baseline(EPISODES, SEED, Gears::Paper, threads)?;
+    let inferno =
+        CarRacing::new(&car).inferno_baseline(EPISODES, SEED, Gears::Paper, None, threads)?;
     Ok(Table3 {
         seed: SEED,
         episodes: EPISODES,

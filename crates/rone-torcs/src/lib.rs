@@ -241,6 +241,10 @@ unsafe extern "C" fn new_track(
                     unsafe { f(INFERNO_INDEX, track, car_handle, car_parm_handle, situation) };
                 }
                 inferno = Some(itf);
+                if spec.setup == CarSetup::Default {
+                    // SAFETY: TORCS passes where the car's setup handle goes.
+                    unsafe { *car_parm_handle = std::ptr::null_mut() };
+                }
             }
             Driver::Controller => {
                 controller = Some(build_controller(&spec)?);
@@ -251,6 +255,14 @@ unsafe extern "C" fn new_track(
                 // SAFETY: TORCS passes where the car's setup handle goes.
                 unsafe { *car_parm_handle = handle };
             }
+        }
+        if let Some(litres) = spec.fuel {
+            // SAFETY: TORCS passes where the car's setup handle goes, set above.
+            let handle = unsafe { *car_parm_handle };
+            if handle.is_null() {
+                return Err("a fuel load needs a setup to hold it (setup = inferno)".into());
+            }
+            set_fuel(handle, litres)?;
         }
         let trace = match &spec.trace {
             Some(path) => Some(std::io::BufWriter::new(
@@ -278,8 +290,25 @@ unsafe extern "C" fn new_track(
 /// Inferno's setup for `car2-trb1` with the fuel Inferno loads for the race.
 fn inferno_setup(track_length: f64, steps: u64) -> Result<*mut c_void, String> {
     let read = torcs_function(c"_Z14GfParmReadFilePKci").ok_or("TORCS has no GfParmReadFile")?;
-    let set = torcs_function(c"_Z12GfParmSetNumPvPKcS1_S1_f").ok_or("TORCS has no GfParmSetNum")?;
     type ReadFile = unsafe extern "C" fn(*const c_char, c_int) -> *mut c_void;
+    // SAFETY: the function's signature in TORCS 1.3.7's tgf.h.
+    let read = unsafe { std::mem::transmute::<*mut c_void, ReadFile>(read) };
+    // SAFETY: a path relative to TORCS's data folder, TORCS's working folder.
+    let handle = unsafe { read(c"drivers/inferno/4/default.xml".as_ptr(), 1) };
+    if handle.is_null() {
+        return Err("cannot read drivers/inferno/4/default.xml".into());
+    }
+    let laps = race_laps(steps) as f64;
+    set_fuel(
+        handle,
+        (track_length * INFERNO_FUEL_PER_METRE * (laps + 1.0)).min(100.0),
+    )?;
+    Ok(handle)
+}
+
+/// Sets the initial fuel, in litres, of the setup `handle`.
+fn set_fuel(handle: *mut c_void, litres: f64) -> Result<(), String> {
+    let set = torcs_function(c"_Z12GfParmSetNumPvPKcS1_S1_f").ok_or("TORCS has no GfParmSetNum")?;
     type SetNum = unsafe extern "C" fn(
         *mut c_void,
         *const c_char,
@@ -287,20 +316,8 @@ fn inferno_setup(track_length: f64, steps: u64) -> Result<*mut c_void, String> {
         *const c_char,
         f32,
     ) -> c_int;
-    // SAFETY: the two functions' signatures in TORCS 1.3.7's tgf.h.
-    let (read, set) = unsafe {
-        (
-            std::mem::transmute::<*mut c_void, ReadFile>(read),
-            std::mem::transmute::<*mut c_void, SetNum>(set),
-        )
-    };
-    // SAFETY: a path relative to TORCS's data folder, TORCS's working folder.
-    let handle = unsafe { read(c"drivers/inferno/4/default.xml".as_ptr(), 1) };
-    if handle.is_null() {
-        return Err("cannot read drivers/inferno/4/default.xml".into());
-    }
-    let laps = race_laps(steps) as f64;
-    let fuel = (track_length * INFERNO_FUEL_PER_METRE * (laps + 1.0)).min(100.0);
+    // SAFETY: the function's signature in TORCS 1.3.7's tgf.h.
+    let set = unsafe { std::mem::transmute::<*mut c_void, SetNum>(set) };
     // SAFETY: a live handle; section and key as Inferno sets them.
     unsafe {
         set(
@@ -308,10 +325,10 @@ fn inferno_setup(track_length: f64, steps: u64) -> Result<*mut c_void, String> {
             c"Car".as_ptr(),
             c"initial fuel".as_ptr(),
             std::ptr::null(),
-            fuel as f32,
+            litres as f32,
         )
     };
-    Ok(handle)
+    Ok(())
 }
 
 /// Passes the race's start on to Inferno.

@@ -91,6 +91,33 @@ fn inferno_races_in_the_same_conditions() {
     }
 }
 
+/// The car's setup and fuel reach TORCS when Inferno drives (measured over 100 s from
+/// 25 starts: 4,905 m with its own setup and the race's fuel, 4,829 with a full tank,
+/// 4,820 in the car's default setup).
+#[test]
+fn inferno_in_another_setup_or_with_a_full_tank_covers_less_ground() {
+    let Some(_) = torcs() else { return };
+    let problem = CarRacing::new(&CarRacingConfig {
+        episode_steps: 20_000,
+        ..CarRacingConfig::default()
+    });
+    let distance = |setup, fuel| {
+        let spec = rone::problems::car_racing::EpisodeSpec {
+            setup,
+            fuel,
+            ..problem.spec(Driver::Inferno, None, 300.0)
+        };
+        problem.run(&spec).unwrap().distance
+    };
+    use rone::problems::car_racing::CarSetup;
+    let own = distance(CarSetup::Inferno, None);
+    let full = distance(CarSetup::Inferno, Some(85.0));
+    let default = distance(CarSetup::Default, None);
+    eprintln!("own {own} m, full tank {full} m, default setup {default} m");
+    assert!(full < own && default < own, "{own} {full} {default}");
+    assert_eq!(own, distance(CarSetup::Inferno, None), "deterministic");
+}
+
 #[test]
 fn a_torcs_that_hangs_or_fails_is_retried_once_then_reported_with_its_episode() {
     let Some(torcs) = torcs() else { return };

@@ -186,8 +186,13 @@ pub struct EpisodeSpec {
     pub steps: u64,
     /// The start position along the track in m, as in the race file.
     pub start: f64,
-    /// The car's setup for a controller (Inferno always uses its own).
+    /// The car's setup ([`CarSetup::Inferno`] is Inferno's own, which Inferno loads
+    /// itself when it drives).
     pub setup: CarSetup,
+    /// Litres of fuel at the start in place of what the setup holds (Inferno's: what
+    /// Inferno loads for the race), for measurements (`rone torcs baseline --fuel`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fuel: Option<f64>,
     /// The gear rule.
     pub gears: Gears,
     /// Damage above which TORCS eliminates the car.
@@ -653,6 +658,7 @@ impl CarRacing {
             steps: self.config.episode_steps,
             start,
             setup: self.config.setup,
+            fuel: None,
             gears: Gears::Paper,
             max_damage: self.config.max_damage,
             torcs_libdir: PathBuf::new(),
@@ -727,8 +733,8 @@ pub struct Baseline {
     pub driver: &'static str,
     /// The car.
     pub car: &'static str,
-    /// The car's setup.
-    pub setup: &'static str,
+    /// The car's setup, and its fuel.
+    pub setup: String,
     /// The gear rule.
     pub gears: Gears,
     /// The track.
@@ -777,12 +783,14 @@ impl CarRacing {
         problem.run(&problem.spec(Driver::Inferno, None, 0.0))
     }
 
-    /// Inferno raced from the starts of `rone eval --seed seed`, with `gears`.
+    /// Inferno raced from the starts of `rone eval --seed seed`, with `gears`, in the
+    /// problem's setup, with `fuel` litres at the start if given.
     pub fn inferno_baseline(
         &self,
         episodes: usize,
         seed: u64,
         gears: Gears,
+        fuel: Option<f64>,
         threads: usize,
     ) -> Result<Baseline, EpisodeError> {
         self.check()?;
@@ -791,6 +799,7 @@ impl CarRacing {
             .into_iter()
             .map(|start| EpisodeSpec {
                 gears,
+                fuel,
                 ..self.spec(Driver::Inferno, None, start)
             })
             .collect();
@@ -810,7 +819,16 @@ impl CarRacing {
         Ok(Baseline {
             driver: "inferno (TORCS's driver inferno 4)",
             car: CAR,
-            setup: "Inferno's own (drivers/inferno/4/default.xml, with the fuel Inferno loads)",
+            setup: match (self.config.setup, fuel) {
+                (CarSetup::Inferno, None) => {
+                    "Inferno's own (drivers/inferno/4/default.xml, with the fuel Inferno loads)"
+                        .into()
+                }
+                (CarSetup::Inferno, Some(litres)) => {
+                    format!("Inferno's own (drivers/inferno/4/default.xml), {litres} l of fuel")
+                }
+                (CarSetup::Default, _) => "the car's default".into(),
+            },
             gears,
             track: TRACK,
             steps: self.config.episode_steps,
