@@ -799,7 +799,38 @@ mod tests {
         );
     }
 
-    /// A restarting search of `strategy` whose runs each last `generations`.
+    #[test]
+    fn a_state_of_another_dimension_or_other_settings_is_refused() {
+        let make = |n: usize, strategy| {
+            let first = Cmaes::new(vec![0.0; n], CmaesParams::defaults(n, Variant::Textbook));
+            let params = RestartParams {
+                restarts: strategy,
+                max_restarts: 9,
+                population_increase: 2.0,
+                termination: Termination::default(),
+            };
+            Restarting::new(first, params, Start::Uniform(1.0))
+        };
+        // n = 21 and 22 have the same λ (13): only the shapes tell them apart.
+        let state = make(21, RestartStrategy::Ipop);
+        assert_eq!(state.check(&make(21, RestartStrategy::Ipop)), Ok(()));
+        let e = state.check(&make(22, RestartStrategy::Ipop)).unwrap_err();
+        assert!(e.contains("not one of 22 parameters"), "{e}");
+        let e = state.check(&make(21, RestartStrategy::Bipop)).unwrap_err();
+        assert!(e.contains("restart settings"), "{e}");
+        // After restarts the state has its own λ, which still checks.
+        let mut grown = make(21, RestartStrategy::Ipop);
+        grown.params.termination.max_generations = Some(2);
+        let fresh = grown.clone();
+        for g in 0..5 {
+            let x = grown.ask(&mut stream(3, "ask", g));
+            grown.tell(&vec![0.0; x.len()]);
+        }
+        assert!(grown.search.params.population > 13);
+        assert_eq!(grown.check(&fresh), Ok(()));
+    }
+
+    /// A restarting search of `strategy` whose runs each last 5 generations.
     fn short_runs(strategy: RestartStrategy, max_restarts: u64) -> Restarting<Fixed> {
         let first = Fixed {
             population: 10,
