@@ -61,6 +61,13 @@ fn runs_over_one_two_and_three_ranks_give_the_bits_of_one_thread() {
             "controller.hidden=3",
         ],
         &["algorithm.name=neat", "algorithm.population=12"],
+        // Restarts change λ between generations.
+        &[
+            "algorithm.name=cmaes",
+            "algorithm.restarts=ipop",
+            "algorithm.max_generations=3",
+            "controller.hidden=2",
+        ],
     ] {
         let mut settings = algorithm.to_vec();
         settings.extend(["method.budget=6000", "method.nee=10", "method.nve=40"]);
