@@ -1,7 +1,9 @@
 //! The NEAT population: speciation by compatibility distance, explicit fitness sharing,
 //! offspring allotted to species in proportion to their summed adjusted fitness (the
 //! population size held exactly), stagnation, species elitism, crossover with
-//! interspecies mating, and mutation (Stanley & Miikkulainen 2002, sections 3.3 and 4.1).
+//! interspecies mating, and mutation (Stanley & Miikkulainen 2002, sections 3.3 and 4.1);
+//! and, off by default, three details of the NEAT reference code (NEAT 1.2.1): the
+//! stagnation penalty, delta coding and weight-averaging crossover ([`NeatParams`]).
 //!
 //! One generation: [`Neat::population`] is evaluated by the caller (every genome, elites
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
@@ -76,6 +78,7 @@ fn is_off(value: &f64) -> bool {
     *value == 0.0
 }
 
+/// A count at 0, left out likewise.
 fn is_zero(value: &u64) -> bool {
     *value == 0
 }
