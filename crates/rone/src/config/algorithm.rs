@@ -697,13 +697,7 @@ impl Algorithm {
         if let AlgorithmConfig::Cmaes(c) = &mut config
             && c.restarts.is_some_and(|r| r != RestartStrategy::None)
         {
-            c.parents = None;
-            c.c_sigma = None;
-            c.d_sigma = None;
-            c.c_c = None;
-            c.c_1 = None;
-            c.c_mu = None;
-            c.eigen_interval = None;
+            c.take_per_run_keys();
         }
         config
     }
@@ -797,6 +791,24 @@ impl Algorithm {
     }
 }
 
+impl CmaesConfig {
+    /// Clears the keys that depend on λ (`parents`, `c_sigma`, `d_sigma`, `c_c`, `c_1`,
+    /// `c_mu`, `eigen_interval`), which each run of a restarting CMA-ES takes for its own
+    /// population; the first of them that was set, if any.
+    fn take_per_run_keys(&mut self) -> Option<&'static str> {
+        let set = [
+            ("parents", self.parents.take().is_some()),
+            ("c_sigma", self.c_sigma.take().is_some()),
+            ("d_sigma", self.d_sigma.take().is_some()),
+            ("c_c", self.c_c.take().is_some()),
+            ("c_1", self.c_1.take().is_some()),
+            ("c_mu", self.c_mu.take().is_some()),
+            ("eigen_interval", self.eigen_interval.take().is_some()),
+        ];
+        set.into_iter().find(|(_, set)| *set).map(|(key, _)| key)
+    }
+}
+
 /// The restart settings of a CMA-ES section, none without restarts; the keys that
 /// depend on λ are refused with restarts, and the restart keys without.
 fn resolve_restarts(x: &CmaesConfig, check: &Check) -> Result<Option<RestartParams>, ConfigError> {
@@ -824,16 +836,7 @@ fn resolve_restarts(x: &CmaesConfig, check: &Check) -> Result<Option<RestartPara
         }
         return Ok(None);
     }
-    let per_run_keys = [
-        ("parents", x.parents.is_some()),
-        ("c_sigma", x.c_sigma.is_some()),
-        ("d_sigma", x.d_sigma.is_some()),
-        ("c_c", x.c_c.is_some()),
-        ("c_1", x.c_1.is_some()),
-        ("c_mu", x.c_mu.is_some()),
-        ("eigen_interval", x.eigen_interval.is_some()),
-    ];
-    if let Some((key, _)) = per_run_keys.iter().find(|(_, set)| *set) {
+    if let Some(key) = x.clone().take_per_run_keys() {
         return Err(check.invalid(
             key,
             "set",

@@ -115,7 +115,7 @@ impl Termination {
     }
 
     /// The most generations of a run of λ = `population` in dimension `n`.
-    pub fn generation_limit(&self, n: usize, population: usize) -> u64 {
+    fn generation_limit(&self, n: usize, population: usize) -> u64 {
         self.max_generations.unwrap_or_else(|| {
             100 + (150.0 * ((n + 3) as f64).powi(2) / (population as f64).sqrt()).floor() as u64
         })
