@@ -12,7 +12,7 @@
 //! `[controller]` section.
 
 use super::{ConfigError, deserialize_section, parse_value, take_name};
-use crate::neat::genome::GenomeParams;
+use crate::neat::genome::{GenomeParams, WeightScheme};
 use crate::neat::population::{Neat, NeatParams};
 use crate::optim::restarts::Start;
 use crate::optim::{
@@ -117,6 +117,9 @@ pub struct CmaesConfig {
     pub active: Option<bool>,
     /// Generations between eigendecompositions of C.
     pub eigen_interval: Option<i64>,
+    /// Whether the mean is evaluated each generation and may be the generation's best
+    /// (the lab code's `evalCenter`); default false.
+    pub evaluate_centre: Option<bool>,
     /// Half-width of the initial centre's uniform range (1; see the module docs).
     pub init_range: Option<f64>,
     /// Restarts when a termination criterion ends a run: `none` (the default, the
@@ -238,6 +241,9 @@ pub struct NeatConfig {
     /// Whether add-connection may make recurrent connections (true: the non-Markovian
     /// double pole needs them).
     pub recurrent: Option<bool>,
+    /// How a weight mutation treats each weight: `independent` (section 4.1) or
+    /// `reference` (the NEAT reference code's) (independent).
+    pub weight_scheme: Option<WeightScheme>,
     /// The bias unit's constant value (1.0).
     pub bias_input: Option<f64>,
     /// The factor on a stagnant species' fitness: 0 (section 4.1) gives it no
@@ -506,6 +512,7 @@ impl AlgorithmConfig {
                         c_mu: check.rate("c_mu", x.c_mu, default.c_mu)?,
                         active,
                         eigen_interval,
+                        evaluate_centre: x.evaluate_centre.unwrap_or(default.evaluate_centre),
                     },
                     init_range: check.init_range(x.init_range)?,
                 }
@@ -642,6 +649,7 @@ impl AlgorithmConfig {
                                 g.perturbation,
                             )?,
                             recurrent: x.recurrent.unwrap_or(g.recurrent),
+                            weight_scheme: x.weight_scheme.unwrap_or(g.weight_scheme),
                         },
                         bias_input: check.finite("bias_input", x.bias_input, default.bias_input)?,
                         stagnation_penalty: check.probability(
@@ -673,7 +681,9 @@ impl Algorithm {
         match self {
             Algorithm::Xnes { params, .. } => params.population,
             Algorithm::Snes { params, .. } => params.population,
-            Algorithm::Cmaes { params, .. } => params.population,
+            Algorithm::Cmaes { params, .. } => {
+                params.population + usize::from(params.evaluate_centre)
+            }
             Algorithm::Sss { params } => 2 * params.parents,
             Algorithm::OpenAiEs { params, .. } => {
                 2 * params.samples + usize::from(params.evaluate_centre)
@@ -950,6 +960,7 @@ mod tests {
             &["algorithm.name=cmaes"],
             &["algorithm.name=cmaes", "algorithm.active=true"],
             &["algorithm.name=cmaes", "algorithm.variant=lab"],
+            &["algorithm.name=cmaes", "algorithm.evaluate_centre=true"],
             &["algorithm.name=sss", "algorithm.perturbation=gaussian"],
             &["algorithm.name=openai-es", "algorithm.weight_decay=0.005"],
             &["algorithm.name=openai-es", "controller.kind=lstm"],
@@ -973,6 +984,17 @@ mod tests {
         ] {
             assert!(toml.contains(key), "config.toml lacks {key}:\n{toml}");
         }
+        // Off, the centre's key stays out of config.toml (runs from before it read the
+        // same); on, the centre is one more candidate a generation.
+        assert!(!toml.contains("evaluate_centre"), "{toml}");
+        let lambda = e.algorithm.candidates_per_generation();
+        let settings = [
+            "algorithm.name=cmaes".into(),
+            "algorithm.evaluate_centre=true".into(),
+        ];
+        let centre = Experiment::load("", "t", &settings).unwrap();
+        assert!(centre.to_toml().contains("evaluate_centre = true"));
+        assert_eq!(centre.algorithm.candidates_per_generation(), lambda + 1);
     }
 
     #[test]
@@ -1016,6 +1038,46 @@ mod tests {
             &[],
         );
         assert!(e.contains("NEAT") && e.contains("[controller]"), "{e}");
+    }
+
+    #[test]
+    fn neat_reference_details_are_keys_left_out_of_config_toml_when_off() {
+        let default = Experiment::load("[algorithm]\nname = \"neat\"\n", "t", &[]).unwrap();
+        let toml = default.to_toml();
+        for key in [
+            "weight_scheme",
+            "mate_average",
+            "delta_coding",
+            "stagnation_penalty",
+        ] {
+            assert!(!toml.contains(key), "{key} written while off:\n{toml}");
+        }
+        let text = "[algorithm]\nname = \"neat\"\nweight_scheme = \"reference\"\n\
+                    mate_average = 0.4\ndelta_coding = 20\nstagnation_penalty = 0.01\n";
+        let e = Experiment::load(text, "t", &[]).unwrap();
+        let Algorithm::Neat { params } = &e.algorithm else {
+            panic!("{:?}", e.algorithm)
+        };
+        assert_eq!(params.genome.weight_scheme, WeightScheme::Reference);
+        assert_eq!(
+            (
+                params.mate_average,
+                params.delta_coding,
+                params.stagnation_penalty
+            ),
+            (0.4, 20, 0.01)
+        );
+        let toml = e.to_toml();
+        assert!(toml.contains("weight_scheme = \"reference\""), "{toml}");
+        assert_eq!(Experiment::load(&toml, "t", &[]).unwrap(), e);
+        let message = error(
+            "[algorithm]\nname = \"neat\"\nweight_scheme = \"cold\"\n",
+            &[],
+        );
+        assert!(
+            message.contains("weight_scheme") && message.contains("reference"),
+            "{message}"
+        );
     }
 
     #[test]

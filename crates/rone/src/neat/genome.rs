@@ -1,6 +1,7 @@
 //! NEAT genomes: node and connection genes, the structural mutations with innovation
 //! numbers shared within a generation, weight mutation, crossover aligned by innovation
-//! number, and the compatibility distance (Stanley & Miikkulainen 2002, sections 3.1–3.3).
+//! number, and the compatibility distance (Stanley & Miikkulainen 2002, sections 3.1–3.3);
+//! and, off by default, the NEAT reference code's weight mutation ([`WeightScheme`]).
 
 use crate::seed::Rng;
 use rand::RngExt as _;
@@ -170,6 +171,65 @@ pub struct GenomeParams {
     /// Whether add-connection may make recurrent connections (true: the non-Markovian
     /// double pole needs them).
     pub recurrent: bool,
+    /// How a weight mutation treats each weight (independent: section 4.1).
+    #[serde(default, skip_serializing_if = "WeightScheme::is_independent")]
+    pub weight_scheme: WeightScheme,
+}
+
+/// How [`Genome::mutate_weights`] treats the weights of a genome.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightScheme {
+    /// Section 4.1: each weight, independently, is perturbed by U(±`perturbation`) with
+    /// probability `perturb_probability`, else given a new value in ±`init_range`.
+    #[default]
+    Independent,
+    /// The NEAT reference code's `Genome::mutate_link_weights` (NEAT 1.2.1, called with
+    /// rate 1): half the time the mutation is severe, and each weight is perturbed by
+    /// U(±`perturbation`) with probability 0.7, replaced by a value in ±`perturbation`
+    /// with probability 0.2, else kept; otherwise, in a genome of 10 connection genes or
+    /// more, those past 80% of its length (the newest) are perturbed with probability
+    /// 0.5, replaced with 0.2, else kept, and every other weight is perturbed.
+    /// `perturb_probability` is not read.
+    Reference,
+}
+
+impl WeightScheme {
+    /// Whether this is section 4.1's scheme (the default, left out of config.toml).
+    fn is_independent(&self) -> bool {
+        *self == WeightScheme::Independent
+    }
+}
+
+/// What one weight mutation does to one weight.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WeightChange {
+    /// Adds a uniform perturbation.
+    Perturb,
+    /// Gives a new value.
+    Replace,
+    /// Leaves it.
+    Keep,
+}
+
+/// The reference scheme's change to connection gene `index` of `len`, in a severe
+/// mutation or not, given a uniform draw `u` in [0, 1): above the first threshold the
+/// weight is perturbed, above the second replaced, else kept (the code's `gausspoint`
+/// and `coldgausspoint`).
+fn reference_change(severe: bool, index: usize, len: usize, u: f64) -> WeightChange {
+    let newest = len >= 10 && index as f64 > 0.8 * len as f64;
+    let (perturb_above, replace_above) = match (severe, newest) {
+        (true, _) => (0.3, 0.1),
+        (false, true) => (0.5, 0.3),
+        (false, false) => return WeightChange::Perturb,
+    };
+    if u >= perturb_above {
+        WeightChange::Perturb
+    } else if u >= replace_above {
+        WeightChange::Replace
+    } else {
+        WeightChange::Keep
+    }
 }
 
 impl Genome {
@@ -266,17 +326,30 @@ impl Genome {
             .map(|i| self.nodes[i].kind)
     }
 
-    /// Perturbs every weight (probability `perturb_probability`; kept within
-    /// ±`weight_range`) or gives it a new value in ±`init_range`.
+    /// Mutates the weights by `weight_scheme`: each is perturbed, given a new value or
+    /// (reference scheme) kept; every weight stays within ±`weight_range`.
     pub fn mutate_weights(&mut self, params: &GenomeParams, rng: &mut Rng) {
-        let (bound, range) = (params.weight_range, params.init_range);
-        for c in &mut self.connections {
-            c.weight = if rng.random::<f64>() < params.perturb_probability {
-                let step = rng.random_range(-params.perturbation..=params.perturbation);
-                (c.weight + step).clamp(-bound, bound)
-            } else {
-                rng.random_range(-range..=range)
+        let (bound, power) = (params.weight_range, params.perturbation);
+        let (severe, replacement) = match params.weight_scheme {
+            WeightScheme::Independent => (false, params.init_range),
+            WeightScheme::Reference => (rng.random::<bool>(), power),
+        };
+        let len = self.connections.len();
+        for (index, c) in self.connections.iter_mut().enumerate() {
+            let u = rng.random::<f64>();
+            let change = match params.weight_scheme {
+                WeightScheme::Independent if u < params.perturb_probability => {
+                    WeightChange::Perturb
+                }
+                WeightScheme::Independent => WeightChange::Replace,
+                WeightScheme::Reference => reference_change(severe, index, len, u),
             };
+            c.weight = match change {
+                WeightChange::Perturb => c.weight + rng.random_range(-power..=power),
+                WeightChange::Replace => rng.random_range(-replacement..=replacement),
+                WeightChange::Keep => c.weight,
+            }
+            .clamp(-bound, bound);
         }
     }
 
@@ -520,6 +593,7 @@ pub(crate) mod tests {
             perturb_probability: 0.9,
             perturbation: 2.5,
             recurrent: true,
+            weight_scheme: WeightScheme::Independent,
         }
     }
 
@@ -626,6 +700,89 @@ pub(crate) mod tests {
         }
         assert!(g.connections.iter().any(|c| c.weight.abs() > 1.0));
         assert!(g.connections.iter().all(|c| c.weight.abs() <= 8.0));
+    }
+
+    #[test]
+    fn the_reference_weight_scheme_follows_its_thresholds() {
+        use WeightChange::{Keep, Perturb, Replace};
+        // Severe: perturbed above 0.3, replaced above 0.1, else kept, wherever the gene is.
+        for (index, len) in [(0, 20), (19, 20), (3, 5)] {
+            for (u, change) in [
+                (0.05, Keep),
+                (0.2, Replace),
+                (0.5, Perturb),
+                (0.99, Perturb),
+            ] {
+                assert_eq!(reference_change(true, index, len, u), change, "{index} {u}");
+            }
+        }
+        // Not severe: in a genome of 10 genes the newest is only gene 9 (9 > 8.0, 8 is
+        // not); perturbed above 0.5, replaced above 0.3, else kept.
+        for (u, change) in [(0.2, Keep), (0.4, Replace), (0.6, Perturb)] {
+            assert_eq!(reference_change(false, 9, 10, u), change, "{u}");
+        }
+        for (index, len) in [(8, 10), (0, 10), (8, 9), (16, 20)] {
+            for u in [0.0, 0.2, 0.4, 0.99] {
+                assert_eq!(
+                    reference_change(false, index, len, u),
+                    Perturb,
+                    "{index} {len}"
+                );
+            }
+        }
+        assert_eq!(reference_change(false, 17, 20, 0.35), Replace);
+    }
+
+    #[test]
+    fn the_reference_weight_scheme_keeps_and_replaces_at_its_rates() {
+        let reference = GenomeParams {
+            weight_range: 100.0,
+            perturbation: 1.8,
+            weight_scheme: WeightScheme::Reference,
+            ..params()
+        };
+        // 20 genes, every weight 0.5 before each mutation: genes 17–19 are the newest
+        // fifth. A gene is kept with probability ½·0.1 + ½·0 = 0.05 in the older part and
+        // ½·0.1 + ½·0.3 = 0.2 in the newest; replaced with ½·0.2 = 0.1 and ½·0.2 + ½·0.2
+        // = 0.2. A perturbed weight lands in [−1.3, 2.3], a replaced one in [−1.8, 1.8], so
+        // below −1.3 with probability 0.5/3.6 of the replaced ones.
+        let mut g = Genome::initial(4, 4, &reference, &mut stream(3, "init", 0));
+        assert_eq!(g.connections.len(), 20);
+        let mut rng = stream(3, "mutate", 0);
+        let rounds = 4000;
+        let (mut kept, mut low) = ([0usize; 20], [0usize; 20]);
+        for _ in 0..rounds {
+            g.connections.iter_mut().for_each(|c| c.weight = 0.5);
+            g.mutate_weights(&reference, &mut rng);
+            for (i, c) in g.connections.iter().enumerate() {
+                assert!((-1.8..=2.3).contains(&c.weight), "{}", c.weight);
+                kept[i] += usize::from(c.weight == 0.5);
+                low[i] += usize::from(c.weight < -1.3);
+            }
+        }
+        let rate =
+            |genes: &[usize]| genes.iter().sum::<usize>() as f64 / (genes.len() * rounds) as f64;
+        let tail = 0.5 / 3.6;
+        assert!(
+            (rate(&kept[..17]) - 0.05).abs() < 0.005,
+            "{}",
+            rate(&kept[..17])
+        );
+        assert!(
+            (rate(&kept[17..]) - 0.2).abs() < 0.02,
+            "{}",
+            rate(&kept[17..])
+        );
+        assert!(
+            (rate(&low[..17]) - 0.1 * tail).abs() < 0.003,
+            "{}",
+            rate(&low[..17])
+        );
+        assert!(
+            (rate(&low[17..]) - 0.2 * tail).abs() < 0.008,
+            "{}",
+            rate(&low[17..])
+        );
     }
 
     #[test]

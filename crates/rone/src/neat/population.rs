@@ -9,7 +9,7 @@
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
 //! fitness and breeds the next population.
 
-use super::genome::{Genome, GenomeParams, Innovations, Mating, crossover, distance};
+use super::genome::{Genome, GenomeParams, Innovations, Mating, WeightScheme, crossover, distance};
 use crate::optim::shaping::{rank_key, ranking};
 use crate::seed::Rng;
 use rand::RngExt as _;
@@ -105,6 +105,7 @@ impl Default for NeatParams {
                 perturb_probability: 0.9,
                 perturbation: 2.5,
                 recurrent: true,
+                weight_scheme: WeightScheme::Independent,
             },
             bias_input: 1.0,
             stagnation_penalty: 0.0,

@@ -54,6 +54,11 @@ pub struct CmaesParams {
     pub active: bool,
     /// Generations between eigendecompositions of C.
     pub eigen_interval: u64,
+    /// Whether the mean m is evaluated with the samples, on the same conditions, to be
+    /// the generation's best when it beats them (the lab code's `evalCenter`); it is
+    /// never told. Default false (the tutorial's CMA-ES evaluates samples only).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub evaluate_centre: bool,
 }
 
 /// μ_eff = (Σw)²/Σw² of the positive weights.
@@ -136,6 +141,7 @@ impl CmaesParams {
             c_mu,
             active: false,
             eigen_interval,
+            evaluate_centre: false,
         }
     }
 }
@@ -388,6 +394,10 @@ impl Optimizer for Cmaes {
     fn step_size(&self) -> f64 {
         self.sigma
     }
+
+    fn extra_candidate(&self) -> Option<Vec<f64>> {
+        self.params.evaluate_centre.then(|| self.mean.clone())
+    }
 }
 
 /// What the restart criteria read: m, D and B of the last decomposition, C's diagonal
@@ -399,6 +409,7 @@ impl Restartable for Cmaes {
             CmaesParams::for_population(mean.len(), p.variant, population, population / 2);
         params.sigma0 = sigma0;
         params.active = p.active;
+        params.evaluate_centre = p.evaluate_centre;
         Cmaes::new(mean, params)
     }
 
@@ -490,6 +501,48 @@ mod tests {
         assert!((p.c_1 + p.c_mu - c_cov).abs() < 1e-15);
         assert!((p.c_1 - c_cov / mu_eff).abs() < 1e-15);
         assert_eq!((p.eigen_interval, p.sigma0), (1, 0.5));
+    }
+
+    #[test]
+    fn an_evaluated_centre_is_the_mean_and_is_not_told() {
+        use crate::optim::restarts::{
+            RestartParams, RestartStrategy, Restarting, Start, Termination,
+        };
+        use crate::seed::stream;
+        let n = 6;
+        let mut params = CmaesParams::defaults(n, Variant::Textbook);
+        assert_eq!(
+            Cmaes::new(vec![0.5; n], params.clone()).extra_candidate(),
+            None
+        );
+        params.evaluate_centre = true;
+        let mut cma = Cmaes::new(vec![0.5; n], params.clone());
+        let sphere = |x: &Vec<f64>| -x.iter().map(|v| v * v).sum::<f64>();
+        for generation in 0..5 {
+            let candidates = cma.ask(&mut stream(1, "ask", generation));
+            assert_eq!(candidates.len(), params.population);
+            assert_eq!(cma.extra_candidate(), Some(cma.mean.clone()));
+            // The same update as without the centre: only the samples are told.
+            let mut twin = cma.clone();
+            twin.params.evaluate_centre = false;
+            let fitness: Vec<f64> = candidates.iter().map(sphere).collect();
+            cma.tell(&fitness);
+            twin.tell(&fitness);
+            assert_eq!(cma.mean, twin.mean);
+            assert_eq!(cma.sigma, twin.sigma);
+        }
+        // A restarting search evaluates the centre of its current run.
+        let restarting = Restarting::new(
+            cma.clone(),
+            RestartParams {
+                restarts: RestartStrategy::Ipop,
+                max_restarts: 9,
+                population_increase: 2.0,
+                termination: Termination::default(),
+            },
+            Start::Fixed(vec![0.5; n]),
+        );
+        assert_eq!(restarting.extra_candidate(), Some(cma.mean.clone()));
     }
 
     #[test]

@@ -534,6 +534,10 @@ impl<O: Restartable> Optimizer for Restarting<O> {
         self.search.step_size()
     }
 
+    fn extra_candidate(&self) -> Option<Vec<f64>> {
+        self.search.extra_candidate()
+    }
+
     fn restarts(&self) -> &[Restart] {
         &self.restarts
     }
