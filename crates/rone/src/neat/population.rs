@@ -3,7 +3,8 @@
 //! population size held exactly), stagnation, species elitism, crossover with
 //! interspecies mating, and mutation (Stanley & Miikkulainen 2002, sections 3.3 and 4.1);
 //! and, off by default, three details of the NEAT reference code (NEAT 1.2.1): the
-//! stagnation penalty, delta coding and weight-averaging crossover ([`NeatParams`]).
+//! stagnation penalty, delta coding and weight-averaging crossover ([`NeatParams`]); its
+//! weight mutation is the genomes' [`WeightScheme`].
 //!
 //! One generation: [`Neat::population`] is evaluated by the caller (every genome, elites
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
