@@ -853,20 +853,30 @@ fn resolve_restarts(x: &CmaesConfig, check: &Check) -> Result<Option<RestartPara
             "left out with restarts: each run takes the default for its own population",
         ));
     }
-    let default = Termination::default();
+    let defaults = RestartParams::defaults(strategy);
+    let default = &defaults.termination;
     let tolerance = |key, value, default| check.non_negative(key, value, default);
     let generations = |key, value: Option<i64>, min| -> Result<Option<u64>, ConfigError> {
         value
             .map(|v| check.count(key, Some(v), 0, min).map(|v| v as u64))
             .transpose()
     };
-    let increase = check.positive("population_increase", x.population_increase, 2.0)?;
+    let increase = check.positive(
+        "population_increase",
+        x.population_increase,
+        defaults.population_increase,
+    )?;
     if increase < 1.0 {
         return Err(check.invalid("population_increase", increase, "a number ≥ 1"));
     }
     Ok(Some(RestartParams {
         restarts: strategy,
-        max_restarts: check.count("max_restarts", x.max_restarts, 9, 0)? as u64,
+        max_restarts: check.count(
+            "max_restarts",
+            x.max_restarts,
+            defaults.max_restarts as usize,
+            0,
+        )? as u64,
         population_increase: increase,
         termination: Termination {
             tol_fun: tolerance("tol_fun", x.tol_fun, default.tol_fun)?,

@@ -505,9 +505,7 @@ mod tests {
 
     #[test]
     fn an_evaluated_centre_is_the_mean_and_is_not_told() {
-        use crate::optim::restarts::{
-            RestartParams, RestartStrategy, Restarting, Start, Termination,
-        };
+        use crate::optim::restarts::{RestartParams, RestartStrategy, Restarting, Start};
         use crate::seed::stream;
         let n = 6;
         let mut params = CmaesParams::defaults(n, Variant::Textbook);
@@ -534,12 +532,7 @@ mod tests {
         // A restarting search evaluates the centre of its current run.
         let restarting = Restarting::new(
             cma.clone(),
-            RestartParams {
-                restarts: RestartStrategy::Ipop,
-                max_restarts: 9,
-                population_increase: 2.0,
-                termination: Termination::default(),
-            },
+            RestartParams::defaults(RestartStrategy::Ipop),
             Start::Fixed(vec![0.5; n]),
         );
         assert_eq!(restarting.extra_candidate(), Some(cma.mean.clone()));

@@ -136,6 +136,20 @@ pub struct RestartParams {
     pub termination: Termination,
 }
 
+impl RestartParams {
+    /// The references' settings for `restarts`: at most 9 large-population restarts
+    /// (pycma's `restarts = 9`), the population doubled at each (Auger & Hansen 2005), and
+    /// every criterion at its default.
+    pub fn defaults(restarts: RestartStrategy) -> Self {
+        RestartParams {
+            restarts,
+            max_restarts: 9,
+            population_increase: 2.0,
+            termination: Termination::default(),
+        }
+    }
+}
+
 /// Why a run ended: the criterion's key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -656,12 +670,7 @@ mod tests {
         let first = Cmaes::new(vec![3.0; n], params);
         let mut restarting = Restarting::new(
             first,
-            RestartParams {
-                restarts: RestartStrategy::Ipop,
-                max_restarts: 9,
-                population_increase: 2.0,
-                termination: Termination::default(),
-            },
+            RestartParams::defaults(RestartStrategy::Ipop),
             Start::Fixed(vec![3.0; n]),
         );
         for g in 0..100 {
@@ -807,13 +816,11 @@ mod tests {
     fn a_state_of_another_dimension_or_other_settings_is_refused() {
         let make = |n: usize, strategy| {
             let first = Cmaes::new(vec![0.0; n], CmaesParams::defaults(n, Variant::Textbook));
-            let params = RestartParams {
-                restarts: strategy,
-                max_restarts: 9,
-                population_increase: 2.0,
-                termination: Termination::default(),
-            };
-            Restarting::new(first, params, Start::Uniform(1.0))
+            Restarting::new(
+                first,
+                RestartParams::defaults(strategy),
+                Start::Uniform(1.0),
+            )
         };
         // n = 21 and 22 have the same λ (13): only the shapes tell them apart.
         let state = make(21, RestartStrategy::Ipop);
@@ -849,10 +856,9 @@ mod tests {
         Restarting::new(
             first,
             RestartParams {
-                restarts: strategy,
                 max_restarts,
-                population_increase: 2.0,
                 termination,
+                ..RestartParams::defaults(strategy)
             },
             Start::Uniform(1.0),
         )
