@@ -190,32 +190,6 @@ fn differences(checkpoint: &str, here: &str) -> String {
     }
 }
 
-/// Whether two serialised states have the same shape: the same maps with the same keys,
-/// arrays of the same lengths, the same words; numbers may differ, and an empty value (an
-/// option not yet set, a buffer not yet filled) matches anything.
-fn same_shape(a: &ciborium::Value, b: &ciborium::Value) -> bool {
-    use ciborium::Value as V;
-    let empty = |v: &V| matches!(v, V::Null) || matches!(v, V::Array(x) if x.is_empty());
-    match (a, b) {
-        _ if empty(a) || empty(b) => true,
-        (V::Array(x), V::Array(y)) => {
-            x.len() == y.len() && x.iter().zip(y).all(|(x, y)| same_shape(x, y))
-        }
-        (V::Map(x), V::Map(y)) => {
-            x.len() == y.len()
-                && x.iter()
-                    .zip(y)
-                    .all(|((ka, va), (kb, vb))| ka == kb && same_shape(va, vb))
-        }
-        (V::Text(x), V::Text(y)) => x == y,
-        (V::Tag(t, x), V::Tag(u, y)) => t == u && same_shape(x, y),
-        (V::Integer(_), V::Integer(_)) | (V::Float(_), V::Float(_)) | (V::Bool(_), V::Bool(_)) => {
-            true
-        }
-        _ => false,
-    }
-}
-
 impl Checkpoint {
     /// The checkpoint's path in the run folder `dir`.
     pub fn path(dir: &Path) -> PathBuf {
@@ -310,30 +284,10 @@ impl Checkpoint {
 
     /// The reason the state does not fit `experiment`, if it does not.
     fn check_state(&self, experiment: &Experiment) -> Result<(), String> {
-        let fresh = experiment.search();
-        match (&self.search, &fresh, &experiment.encoding) {
-            (AnySearch::Neat(neat), AnySearch::Neat(new), Encoding::Neat(spec)) => {
-                if neat.params != new.params {
-                    return Err("its NEAT parameters are not the experiment's".into());
-                }
-                neat.check(spec.inputs, spec.outputs)?;
-            }
-            (AnySearch::RestartingCmaes(state), AnySearch::RestartingCmaes(new), _) => {
-                // A restart changes λ, so the state's shape is checked against its own.
-                state.check(new)?;
-            }
-            (state, new, _) => {
-                let shape = |s: &AnySearch| ciborium::Value::serialized(s).ok();
-                if shape(state)
-                    .zip(shape(new))
-                    .is_none_or(|(a, b)| !same_shape(&a, &b))
-                {
-                    return Err(
-                        "its search state is not of the experiment's algorithm and dimension"
-                            .into(),
-                    );
-                }
-            }
+        self.search.check_fits(&experiment.search())?;
+        if let (AnySearch::Neat(neat), Encoding::Neat(spec)) = (&self.search, &experiment.encoding)
+        {
+            neat.check(spec.inputs, spec.outputs)?;
         }
         let fits = |g: &Genotype| match (&experiment.encoding, g) {
             (Encoding::Network(spec), Genotype::Vector(v)) => v.len() == spec.parameter_count(),

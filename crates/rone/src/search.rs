@@ -151,6 +151,78 @@ pub enum AnySearch {
     Neat(Neat),
 }
 
+impl AnySearch {
+    /// The centre of the search distribution (the mean of xNES, sNES and CMA-ES, the
+    /// centre of OpenAI-ES); none for SSS and NEAT, which keep a population instead.
+    pub fn centre(&self) -> Option<&[f64]> {
+        match self {
+            AnySearch::Xnes(o) => Some(&o.mean),
+            AnySearch::Snes(o) => Some(&o.mean),
+            AnySearch::Cmaes(o) => Some(&o.mean),
+            AnySearch::RestartingCmaes(o) => Some(&o.search.mean),
+            AnySearch::OpenAiEs(o) => Some(&o.centre),
+            AnySearch::Sss(_) | AnySearch::Neat(_) => None,
+        }
+    }
+
+    /// Why this state (read back from a checkpoint or a saved optimizer) cannot stand
+    /// for `fresh`, the same search built anew, if it cannot: another algorithm, other
+    /// NEAT parameters or restart settings, or another dimension or population.
+    pub fn check_fits(&self, fresh: &AnySearch) -> Result<(), String> {
+        match (self, fresh) {
+            (AnySearch::Neat(neat), AnySearch::Neat(new)) => {
+                if neat.params != new.params {
+                    return Err("its NEAT parameters are not the experiment's".into());
+                }
+                Ok(())
+            }
+            // A restart changes λ, so the state's shape is checked against its own.
+            (AnySearch::RestartingCmaes(state), AnySearch::RestartingCmaes(new)) => {
+                state.check(new)
+            }
+            (state, new) => {
+                let shape = |s: &AnySearch| ciborium::Value::serialized(s).ok();
+                if shape(state)
+                    .zip(shape(new))
+                    .is_none_or(|(a, b)| !same_shape(&a, &b))
+                {
+                    return Err(
+                        "its search state is not of the experiment's algorithm and dimension"
+                            .into(),
+                    );
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Whether two serialised states have the same shape: the same maps with the same keys,
+/// arrays of the same lengths, the same words; numbers may differ, and an empty value (an
+/// option not yet set, a buffer not yet filled) matches anything.
+fn same_shape(a: &ciborium::Value, b: &ciborium::Value) -> bool {
+    use ciborium::Value as V;
+    let empty = |v: &V| matches!(v, V::Null) || matches!(v, V::Array(x) if x.is_empty());
+    match (a, b) {
+        _ if empty(a) || empty(b) => true,
+        (V::Array(x), V::Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(x, y)| same_shape(x, y))
+        }
+        (V::Map(x), V::Map(y)) => {
+            x.len() == y.len()
+                && x.iter()
+                    .zip(y)
+                    .all(|((ka, va), (kb, vb))| ka == kb && same_shape(va, vb))
+        }
+        (V::Text(x), V::Text(y)) => x == y,
+        (V::Tag(t, x), V::Tag(u, y)) => t == u && same_shape(x, y),
+        (V::Integer(_), V::Integer(_)) | (V::Float(_), V::Float(_)) | (V::Bool(_), V::Bool(_)) => {
+            true
+        }
+        _ => false,
+    }
+}
+
 /// `Some(body)` with `$o` bound to the vector optimizer of the search `$search` (by
 /// reference or by mutable reference, as `$search` is), or `None` for NEAT.
 macro_rules! with_optimizer {

@@ -750,8 +750,14 @@ impl Algorithm {
         })
     }
 
-    /// [`Algorithm::optimizer_from`] as a search.
-    fn vector_search(&self, d: usize, start: Option<&[f64]>, rng: &mut Rng) -> Option<AnySearch> {
+    /// [`Algorithm::optimizer_from`] as a search, which serialises (the Python
+    /// package's optimizers hold it); none for NEAT.
+    pub fn vector_search(
+        &self,
+        d: usize,
+        start: Option<&[f64]>,
+        rng: &mut Rng,
+    ) -> Option<AnySearch> {
         if let (Algorithm::Sss { params }, Some(start)) = (self, start) {
             let parents = vec![start.to_vec(); params.parents];
             return Some(AnySearch::Sss(Sss::from_parents(parents, params.clone())));
@@ -908,8 +914,8 @@ impl AlgorithmConfig {
     /// The names of the algorithms.
     pub const NAMES: [&'static str; 6] = ["xnes", "snes", "cmaes", "sss", "openai-es", "neat"];
 
-    /// The `[algorithm]` section from its TOML table.
-    pub(crate) fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
+    /// The `[algorithm]` section from its TOML table (its `name` and its keys).
+    pub fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
         let name = take_name(&mut table, "algorithm", "xnes", origin)?;
         let body = toml::Value::Table(table);
         let prefix = "algorithm.";

@@ -1,0 +1,17 @@
+"""rone: robust neuroevolution, from Rust.
+
+The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``) take the
+keys of a rone experiment file's ``[algorithm]`` section as keyword arguments.
+
+Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
+(pycma minimises; tell rone ``-f``).
+
+    >>> import numpy as np, rone
+    >>> es = rone.CMAES(dim=10, seed=1, x0=np.full(10, 3.0), sigma0=2.0)
+    >>> X = es.ask()                     # shape (λ, 10)
+    >>> es.tell(-(X ** 2).sum(axis=1))   # maximise -f
+"""
+
+from ._rone import CMAES, SNES, SSS, XNES, OpenAIES, Optimizer, __version__
+
+__all__ = ["CMAES", "SNES", "SSS", "XNES", "OpenAIES", "Optimizer", "__version__"]

@@ -1,0 +1,77 @@
+"""Type stubs of rone's native module (the classes ``rone`` re-exports)."""
+
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class Optimizer:
+    """An ask/tell optimizer over real vectors. Fitness is MAXIMISED."""
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        """The candidates of the next generation, one per row: shape (λ, dim)."""
+    def tell(self, fitness: npt.ArrayLike) -> None:
+        """The fitness (maximised; NaN refused, -inf for a failure) of the last ask's rows."""
+    @property
+    def dim(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def generation(self) -> int:
+        """Generations told so far."""
+    @property
+    def mean(self) -> npt.NDArray[np.float64] | None:
+        """The centre of the search distribution (None for SSS)."""
+    @property
+    def sigma(self) -> float | npt.NDArray[np.float64]:
+        """σ (an array for SNES; the mean mutation size for SSS)."""
+    @property
+    def extra_candidate(self) -> npt.NDArray[np.float64] | None:
+        """The mean, to evaluate beside the population, with evaluate_centre=True."""
+    @property
+    def restarts(self) -> list[dict[str, Any]]:
+        """CMA-ES's restarts so far (with restarts="ipop" or "bipop")."""
+    @property
+    def config(self) -> dict[str, Any]:
+        """Every key of the algorithm, resolved for this dimension."""
+    def state_dict(self) -> dict[str, Any]:
+        """The whole state; load_state_dict (or a pickle) continues identically."""
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Replaces the state with one of the same class, dimension and settings."""
+
+class XNES(Optimizer):
+    """xNES. Keys: variant, population, eta_mu, eta_sigma, eta_b, sigma0, init_range, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
+
+class SNES(Optimizer):
+    """sNES. Keys: variant, population, eta_mu, eta_sigma, sigma0, init_range, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
+
+class CMAES(Optimizer):
+    """CMA-ES. Keys: variant, population, parents, sigma0, active, restarts, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
+
+class SSS(Optimizer):
+    """The stochastic steady state (μ+μ) strategy. Keys: parents, mutation_rate, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
+
+class OpenAIES(Optimizer):
+    """OpenAI-ES. Keys: samples, noise_std, step, weight_decay, evaluate_centre, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
