@@ -7,6 +7,7 @@
 //!
 //! Fitness is maximised, as everywhere in rone (pycma minimises).
 
+mod net;
 mod optimizers;
 mod values;
 
@@ -16,5 +17,6 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _rone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    optimizers::register(m)
+    optimizers::register(m)?;
+    net::register(m)
 }

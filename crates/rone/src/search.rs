@@ -64,6 +64,23 @@ impl Encoding {
         }
     }
 
+    /// [`Encoding::controller`] holding its own parameters, so that it outlives the
+    /// genotype (a network that stands alone, as the Python package's).
+    ///
+    /// # Panics
+    /// If the genotype is not of the encoding's kind.
+    pub fn owned_controller(&self, genotype: Genotype) -> Box<dyn Controller + Send + Sync> {
+        match (self, genotype) {
+            (Encoding::Network(spec), Genotype::Vector(params)) => {
+                Box::new(Network::owning(*spec, params))
+            }
+            (Encoding::Neat(spec), Genotype::Neat(genome)) => {
+                Box::new(NeatNetwork::new(&genome, spec.bias_input))
+            }
+            _ => panic!("a genotype of another kind than the encoding's"),
+        }
+    }
+
     /// The controller `genotype` encodes, for one episode per lane of `simd` at once:
     /// lane-wise where its network has a lane-wise form, else one scalar controller per
     /// lane.

@@ -1,7 +1,9 @@
 """rone: robust neuroevolution, from Rust.
 
 The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``) take the
-keys of a rone experiment file's ``[algorithm]`` section as keyword arguments.
+keys of a rone experiment file's ``[algorithm]`` section as keyword arguments;
+``Network`` steps a controller of rone's layout and ``load_controller`` reads a saved
+one (a run's ``best.json``).
 
 Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
 (pycma minimises; tell rone ``-f``).
@@ -12,6 +14,26 @@ Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
     >>> es.tell(-(X ** 2).sum(axis=1))   # maximise -f
 """
 
-from ._rone import CMAES, SNES, SSS, XNES, OpenAIES, Optimizer, __version__
+from ._rone import (
+    CMAES,
+    SNES,
+    SSS,
+    XNES,
+    Network,
+    OpenAIES,
+    Optimizer,
+    __version__,
+    load_controller,
+)
 
-__all__ = ["CMAES", "SNES", "SSS", "XNES", "OpenAIES", "Optimizer", "__version__"]
+__all__ = [
+    "CMAES",
+    "SNES",
+    "SSS",
+    "XNES",
+    "Network",
+    "OpenAIES",
+    "Optimizer",
+    "__version__",
+    "load_controller",
+]

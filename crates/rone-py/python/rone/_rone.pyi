@@ -2,6 +2,8 @@
 
 from typing import Any
 
+import os
+
 import numpy as np
 import numpy.typing as npt
 
@@ -75,3 +77,42 @@ class OpenAIES(Optimizer):
     def __init__(
         self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
     ) -> None: ...
+
+class Network:
+    """A controller that steps: a fixed network of rone's layout, or a loaded NEAT one."""
+
+    def __init__(
+        self,
+        kind: str,
+        inputs: int,
+        hidden: int,
+        outputs: int,
+        parameters: npt.ArrayLike,
+        activation: str = "tanh",
+        output_activation: str = "tanh",
+    ) -> None:
+        """kind: feed-forward, elman, fully-recurrent or lstm; parameters: biases first,
+        then each receiver's incoming weights (the layout of a controller file)."""
+    @staticmethod
+    def parameter_count(kind: str, inputs: int, hidden: int, outputs: int) -> int: ...
+    def reset(self) -> None:
+        """Sets every activation to 0, as at the start of an episode."""
+    def step(self, observation: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """One step: the observation (inputs numbers) in, the outputs out."""
+    @property
+    def kind(self) -> str: ...
+    @property
+    def inputs(self) -> int: ...
+    @property
+    def outputs(self) -> int: ...
+    @property
+    def parameters(self) -> npt.NDArray[np.float64] | None:
+        """The flat parameters (None for NEAT)."""
+    @property
+    def record(self) -> dict[str, Any] | None:
+        """A loaded file's problem, performance, fitness, generation, evaluations, seed."""
+    def to_dict(self) -> dict[str, Any]:
+        """The network as a controller file holds it."""
+
+def load_controller(path: str | os.PathLike[str]) -> Network:
+    """The controller saved at path (a rone-controller/1 file, such as best.json)."""

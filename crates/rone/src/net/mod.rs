@@ -34,6 +34,7 @@
 pub mod lockstep;
 
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::fmt;
 
 /// The topology of a network.
@@ -194,7 +195,9 @@ impl Controller for Network<'_> {
 #[derive(Clone, Debug)]
 pub struct Network<'p> {
     spec: NetworkSpec,
-    params: &'p [f64],
+    /// Its parameters: borrowed from a genotype during a run, owned by a network that
+    /// stands alone (the Python package's).
+    params: Cow<'p, [f64]>,
     /// Activations of hidden 1…H then outputs 1…O after the last step.
     state: Vec<f64>,
     /// Scratch for the synchronous update.
@@ -225,6 +228,18 @@ impl<'p> Network<'p> {
     /// # Panics
     /// If `params` has the wrong length: that is a programming error, not bad input.
     pub fn new(spec: NetworkSpec, params: &'p [f64]) -> Self {
+        Self::over(spec, Cow::Borrowed(params))
+    }
+
+    /// [`Network::new`] over parameters it owns.
+    ///
+    /// # Panics
+    /// As [`Network::new`].
+    pub fn owning(spec: NetworkSpec, params: Vec<f64>) -> Network<'static> {
+        Network::over(spec, Cow::Owned(params))
+    }
+
+    fn over(spec: NetworkSpec, params: Cow<'p, [f64]>) -> Self {
         assert_eq!(
             params.len(),
             spec.parameter_count(),
@@ -279,7 +294,7 @@ impl<'p> Network<'p> {
             ..
         } = self.spec;
         debug_assert_eq!(inputs.len(), n_in);
-        let (biases, weights) = self.params.split_at(h + o);
+        let (biases, weights) = self.params.as_ref().split_at(h + o);
         let (act, out_act) = (self.spec.activation, self.spec.output_activation);
         match kind {
             NetworkKind::FullyRecurrent => {

@@ -1,0 +1,230 @@
+//! The networks: `rone.Network`, a fixed network built from its shape and parameters
+//! (the layout of a controller file's `network` and `parameters`), and
+//! `rone.load_controller`, a saved controller (`best.json`), fixed or NEAT, with its
+//! record. Both step exactly as the library's controllers step in an episode.
+
+use crate::values::{check_length, float_vector, to_python};
+use numpy::PyArray1;
+use pyo3::exceptions::{PyOSError, PyValueError};
+use pyo3::prelude::*;
+use rone::body::{ControllerBody, NetworkController};
+use rone::controller::{ControllerError, ControllerFile};
+use rone::net::{Activation, Controller, NetworkKind, NetworkSpec};
+use std::path::PathBuf;
+
+/// A controller that steps: a fixed network or a NEAT one.
+#[pyclass(module = "rone", name = "Network")]
+pub struct PyNetwork {
+    /// What a controller file holds of it.
+    body: ControllerBody,
+    /// The controller, with its state.
+    controller: Box<dyn Controller + Send + Sync>,
+    /// The record of a loaded controller file (its problem, performance, …), if loaded.
+    record: Option<serde_json::Value>,
+}
+
+impl PyNetwork {
+    /// The controller of `body` (checked), with `record`.
+    fn from_body(body: ControllerBody, record: Option<serde_json::Value>) -> PyResult<Self> {
+        body.check()
+            .map_err(|why| PyValueError::new_err(format!("rone.Network: {why}")))?;
+        let controller = body.encoding().owned_controller(body.genotype());
+        Ok(PyNetwork {
+            body,
+            controller,
+            record,
+        })
+    }
+}
+
+/// `name` as an activation, or a ValueError naming `key`.
+fn activation(key: &str, name: &str) -> PyResult<Activation> {
+    serde_json::from_value(serde_json::Value::String(name.into())).map_err(|_| {
+        PyValueError::new_err(format!(
+            "rone.Network: {key} = {name:?} is not allowed: expected tanh, logistic or linear"
+        ))
+    })
+}
+
+/// The shape of a fixed network from its parts, checked as an experiment's is.
+fn spec(
+    kind: &str,
+    inputs: usize,
+    hidden: usize,
+    outputs: usize,
+    activation_name: &str,
+    output_activation: &str,
+) -> PyResult<NetworkSpec> {
+    let kind: NetworkKind = kind
+        .parse()
+        .map_err(|e: String| PyValueError::new_err(format!("rone.Network: kind: {e}")))?;
+    if inputs == 0 || outputs == 0 {
+        return Err(PyValueError::new_err(
+            "rone.Network: a network needs at least one input and one output",
+        ));
+    }
+    if hidden == 0 && !NetworkSpec::allows_no_hidden(kind) {
+        return Err(PyValueError::new_err(format!(
+            "rone.Network: hidden = 0 is not allowed for a {kind} network: expected at least 1"
+        )));
+    }
+    let spec = NetworkSpec {
+        kind,
+        inputs,
+        hidden,
+        outputs,
+        activation: activation("activation", activation_name)?,
+        output_activation: activation("output_activation", output_activation)?,
+    };
+    spec.check_size()
+        .map_err(|why| PyValueError::new_err(format!("rone.Network: {why}")))?;
+    Ok(spec)
+}
+
+#[pymethods]
+impl PyNetwork {
+    /// A fixed network of `kind` (`feed-forward`, `elman`, `fully-recurrent` or `lstm`)
+    /// with `inputs`, `hidden` and `outputs` units over the flat `parameters` (biases
+    /// first, then each receiver's weights, as in a controller file), reset.
+    #[new]
+    #[pyo3(signature = (kind, inputs, hidden, outputs, parameters, activation = "tanh", output_activation = "tanh"))]
+    fn new(
+        kind: &str,
+        inputs: usize,
+        hidden: usize,
+        outputs: usize,
+        parameters: &Bound<'_, PyAny>,
+        activation: &str,
+        output_activation: &str,
+    ) -> PyResult<Self> {
+        let network = spec(kind, inputs, hidden, outputs, activation, output_activation)?;
+        let parameters = float_vector(parameters, "rone.Network: parameters")?;
+        check_length(
+            &parameters,
+            network.parameter_count(),
+            &format!("rone.Network: parameters of a {kind} {inputs}-{hidden}-{outputs} network"),
+        )?;
+        Self::from_body(
+            ControllerBody::Network(NetworkController {
+                network,
+                parameters,
+            }),
+            None,
+        )
+    }
+
+    /// The number of parameters of a fixed network of this shape.
+    #[staticmethod]
+    #[pyo3(signature = (kind, inputs, hidden, outputs))]
+    fn parameter_count(
+        kind: &str,
+        inputs: usize,
+        hidden: usize,
+        outputs: usize,
+    ) -> PyResult<usize> {
+        Ok(spec(kind, inputs, hidden, outputs, "tanh", "tanh")?.parameter_count())
+    }
+
+    /// Sets the state to its start, as at the beginning of an episode.
+    fn reset(&mut self) {
+        self.controller.reset();
+    }
+
+    /// One step: reads the observation (`inputs` numbers) and returns the outputs.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        observation: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let observation = float_vector(observation, "observation")?;
+        check_length(&observation, self.inputs(), "observation")?;
+        Ok(PyArray1::from_slice(py, self.controller.step(&observation)))
+    }
+
+    /// The kind: `feed-forward`, `elman`, `fully-recurrent`, `lstm` or `neat`.
+    #[getter]
+    fn kind(&self) -> String {
+        match &self.body {
+            ControllerBody::Network(c) => c.network.kind.to_string(),
+            ControllerBody::Neat(_) => "neat".into(),
+        }
+    }
+
+    /// Number of inputs.
+    #[getter]
+    fn inputs(&self) -> usize {
+        self.body.encoding().inputs()
+    }
+
+    /// Number of outputs.
+    #[getter]
+    fn outputs(&self) -> usize {
+        self.body.encoding().outputs()
+    }
+
+    /// The flat parameter vector (a copy); None for NEAT, whose genome is in `to_dict()`.
+    #[getter]
+    fn parameters<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        match &self.body {
+            ControllerBody::Network(c) => Some(PyArray1::from_slice(py, &c.parameters)),
+            ControllerBody::Neat(_) => None,
+        }
+    }
+
+    /// The record of a controller file (`format`, `problem`, `performance`, `fitness`,
+    /// `generation`, `evaluations`, `seed`), or None for a network built here.
+    #[getter]
+    fn record<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        self.record.as_ref().map(|r| to_python(py, r)).transpose()
+    }
+
+    /// The network as a controller file holds it: `network` and `parameters` (or
+    /// NEAT's `genome` and `activation_order`).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let value = serde_json::to_value(&self.body).expect("a body serialises");
+        to_python(py, &value)
+    }
+
+    fn __repr__(&self) -> String {
+        match &self.body {
+            ControllerBody::Network(c) => format!(
+                "rone.Network({:?}, {}, {}, {}, <{} parameters>)",
+                c.network.kind.to_string(),
+                c.network.inputs,
+                c.network.hidden,
+                c.network.outputs,
+                c.parameters.len()
+            ),
+            ControllerBody::Neat(c) => format!(
+                "rone.Network(neat, {} inputs, {} outputs, {} neurons computed)",
+                c.network.inputs,
+                c.network.outputs,
+                c.activation_order.len()
+            ),
+        }
+    }
+}
+
+/// The controller saved at `path` (a `rone-controller/1` file such as a run's
+/// `best.json`), checked, reset, with its record.
+#[pyfunction]
+pub fn load_controller(path: PathBuf) -> PyResult<PyNetwork> {
+    let (file, _) = ControllerFile::read(&path).map_err(|e| match e {
+        ControllerError::Read(_) => PyOSError::new_err(e.to_string()),
+        ControllerError::Format { .. } => PyValueError::new_err(e.to_string()),
+    })?;
+    let mut record = serde_json::to_value(&file).expect("a controller file serialises");
+    if let serde_json::Value::Object(keys) = &mut record {
+        for body_key in ["network", "parameters", "genome", "activation_order"] {
+            keys.remove(body_key);
+        }
+    }
+    PyNetwork::from_body(file.body, Some(record))
+}
+
+/// Adds the class and the function to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyNetwork>()?;
+    m.add_function(wrap_pyfunction!(load_controller, m)?)?;
+    Ok(())
+}
