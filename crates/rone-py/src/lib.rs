@@ -18,5 +18,6 @@ use pyo3::prelude::*;
 fn _rone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     optimizers::register(m)?;
-    net::register(m)
+    net::register(m)?;
+    m.add_function(wrap_pyfunction!(values::toml_loads, m)?)
 }

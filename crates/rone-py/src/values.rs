@@ -115,3 +115,12 @@ pub fn check_length(values: &[f64], expected: usize, what: &str) -> PyResult<()>
 pub fn first_nan(values: &[f64]) -> Option<usize> {
     values.iter().position(|v| v.is_nan())
 }
+
+/// The TOML `text` (from `origin`, named in errors) as Python values, for the
+/// `config.toml` of a run folder (Python before 3.11 has no TOML reader).
+#[pyfunction]
+pub fn toml_loads<'py>(py: Python<'py>, text: &str, origin: &str) -> PyResult<Bound<'py, PyAny>> {
+    let value: serde_json::Value = toml::from_str(text)
+        .map_err(|e| PyValueError::new_err(format!("{origin}: not valid TOML: {e}")))?;
+    to_python(py, &value)
+}

@@ -3,7 +3,7 @@
 The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``) take the
 keys of a rone experiment file's ``[algorithm]`` section as keyword arguments;
 ``Network`` steps a controller of rone's layout and ``load_controller`` reads a saved
-one (a run's ``best.json``).
+one (a run's ``best.json``); ``read_run`` reads a whole run folder.
 
 Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
 (pycma minimises; tell rone ``-f``).
@@ -25,6 +25,7 @@ from ._rone import (
     __version__,
     load_controller,
 )
+from .runs import Run, read_run
 
 __all__ = [
     "CMAES",
@@ -34,6 +35,8 @@ __all__ = [
     "Network",
     "OpenAIES",
     "Optimizer",
+    "Run",
     "__version__",
     "load_controller",
+    "read_run",
 ]

@@ -116,3 +116,6 @@ class Network:
 
 def load_controller(path: str | os.PathLike[str]) -> Network:
     """The controller saved at path (a rone-controller/1 file, such as best.json)."""
+
+def toml_loads(text: str, origin: str) -> dict[str, Any]:
+    """TOML text as Python values (for a run's config.toml); origin names it in errors."""
