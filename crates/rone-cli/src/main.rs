@@ -56,6 +56,10 @@ enum Command {
         /// Evaluation threads, 0 = one per core.
         #[arg(long, default_value_t = 0)]
         threads: usize,
+        /// Also print every episode: its conditions (in the order of "parameters"), its
+        /// episode seed and its score.
+        #[arg(long)]
+        each: bool,
     },
     /// Run an algorithm on a standard test function for several seeds; prints JSON with
     /// each run's evaluations to the target and the median, min and max over solved runs.
@@ -508,9 +512,9 @@ fn run_experiment(
     Ok(())
 }
 
-fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize) -> Result<()> {
+fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize, each: bool) -> Result<()> {
     anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
-    let evaluation = rone::controller::evaluate(path, episodes, seed, threads)?;
+    let evaluation = rone::controller::evaluate(path, episodes, seed, threads, each)?;
     println!("{}", serde_json::to_string_pretty(&evaluation)?);
     Ok(())
 }
@@ -788,7 +792,8 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
             episodes,
             seed,
             threads,
-        } => eval_command(&controller, episodes, seed, threads),
+            each,
+        } => eval_command(&controller, episodes, seed, threads, each),
         Command::Functions(args) => functions_command(args),
         Command::Classic(args) => classic_command(args),
         Command::Sweep(args) => sweep_command(args, ranks),

@@ -9,6 +9,7 @@
 
 mod net;
 mod optimizers;
+mod problems;
 mod values;
 
 use pyo3::prelude::*;
@@ -19,5 +20,6 @@ fn _rone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     optimizers::register(m)?;
     net::register(m)?;
+    problems::register(m)?;
     m.add_function(wrap_pyfunction!(values::toml_loads, m)?)
 }

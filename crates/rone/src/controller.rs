@@ -225,12 +225,19 @@ impl ControllerFile {
 pub struct Evaluation {
     /// The controller file.
     pub controller: String,
+    /// Every episode, in order (with `each`): its conditions, in the order of
+    /// `parameters`, its episode seed and its score.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub each: Option<Vec<EpisodeScore>>,
     /// Episodes run.
     pub episodes: usize,
     /// The highest score.
     pub max: f64,
     /// The lowest score.
     pub min: f64,
+    /// The names of the conditions' values (with `each`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub parameters: Option<Vec<String>>,
     /// The mean score.
     pub performance: f64,
     /// The problem, as the file describes it.
@@ -239,6 +246,17 @@ pub struct Evaluation {
     pub seed: u64,
     /// The scores' standard deviation (population).
     pub std: f64,
+}
+
+/// One episode of an evaluation.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeScore {
+    /// The values of its conditions, one per parameter of the variation space.
+    pub conditions: Vec<f64>,
+    /// Its seed for randomness inside the episode.
+    pub episode_seed: u64,
+    /// Its score.
+    pub score: f64,
 }
 
 /// Why a saved controller could not be evaluated.
@@ -259,12 +277,14 @@ pub enum EvaluationError {
 }
 
 /// Post-evaluates the controller at `path` on `episodes` conditions of its problem from
-/// `seed` (see [`ControllerFile::scores`]) on `threads` threads (0: one per core).
+/// `seed` (see [`ControllerFile::scores`]) on `threads` threads (0: one per core), with
+/// `each` episode's conditions and score too.
 pub fn evaluate(
     path: &Path,
     episodes: usize,
     seed: u64,
     threads: usize,
+    each: bool,
 ) -> Result<Evaluation, EvaluationError> {
     if episodes == 0 {
         return Err(EvaluationError::NoEpisodes);
@@ -274,13 +294,29 @@ pub fn evaluate(
     let evaluator = Evaluator::new(threads_or_cores(threads))
         .map_err(|e| EvaluationError::Threads(e.to_string()))?;
     problem.check()?;
-    let scores =
-        ScoreSummary::of(&controller.scores(problem.as_ref(), seed, episodes, &evaluator)?);
+    let scores = controller.scores(problem.as_ref(), seed, episodes, &evaluator)?;
+    let space = problem.variation_space();
+    let every_episode = each.then(|| {
+        space
+            .eval_conditions(seed, episodes)
+            .into_iter()
+            .zip(&scores)
+            .map(|(conditions, &score)| EpisodeScore {
+                conditions: conditions.values,
+                episode_seed: conditions.episode_seed,
+                score,
+            })
+            .collect()
+    });
+    let parameters = each.then(|| space.parameters.iter().map(|p| p.name.clone()).collect());
+    let scores = ScoreSummary::of(&scores);
     Ok(Evaluation {
         controller: path.display().to_string(),
+        each: every_episode,
         episodes: scores.episodes,
         max: scores.max,
         min: scores.min,
+        parameters,
         performance: scores.mean,
         problem: controller.problem,
         seed,

@@ -115,7 +115,7 @@ fn a_saved_controller_is_evaluated_on_the_conditions_of_its_seed() {
     let run = dir.path().join("run");
     finished_run(&run);
     let best = run.join("best.json");
-    let evaluation = evaluate(&best, 40, 5, 2).unwrap();
+    let evaluation = evaluate(&best, 40, 5, 2, false).unwrap();
     let (file, problem) = ControllerFile::read(&best).unwrap();
     let scores = file
         .scores(problem.build().as_ref(), 5, 40, &Evaluator::new(1).unwrap())
@@ -123,14 +123,30 @@ fn a_saved_controller_is_evaluated_on_the_conditions_of_its_seed() {
     assert_eq!(evaluation.episodes, 40);
     assert_eq!(evaluation.performance, rone::aggregation::mean(&scores));
     assert_eq!(evaluation.problem, file.problem);
+    assert_eq!((&evaluation.each, &evaluation.parameters), (&None, &None));
+    // With each episode: the conditions of the seed, in order, and their scores.
+    let each = evaluate(&best, 40, 5, 1, true).unwrap();
+    let conditions = problem.build().variation_space().eval_conditions(5, 40);
+    let episodes = each.each.as_ref().unwrap();
+    assert_eq!(episodes.len(), 40);
+    for ((episode, condition), score) in episodes.iter().zip(&conditions).zip(&scores) {
+        assert_eq!(episode.conditions, condition.values);
+        assert_eq!(episode.episode_seed, condition.episode_seed);
+        assert_eq!(episode.score, *score);
+    }
+    assert_eq!(
+        each.parameters.as_deref().unwrap(),
+        ["x", "x_dot", "theta1", "theta1_dot", "theta2", "theta2_dot"]
+    );
+    assert_eq!(each.performance, evaluation.performance);
     // Another seed, other conditions; the same seed, the same scores on any threads.
-    assert_ne!(evaluate(&best, 40, 6, 1).unwrap(), evaluation);
-    assert_eq!(evaluate(&best, 40, 5, 1).unwrap(), evaluation);
+    assert_ne!(evaluate(&best, 40, 6, 1, false).unwrap(), evaluation);
+    assert_eq!(evaluate(&best, 40, 5, 1, false).unwrap(), evaluation);
     assert!(matches!(
-        evaluate(&best, 0, 5, 1),
+        evaluate(&best, 0, 5, 1, false),
         Err(EvaluationError::NoEpisodes)
     ));
-    let e = evaluate(&run.join("summary.json"), 10, 0, 1)
+    let e = evaluate(&run.join("summary.json"), 10, 0, 1, false)
         .unwrap_err()
         .to_string();
     assert!(

@@ -27,6 +27,16 @@ from ._rone import (
 )
 from .runs import Run, read_run
 
+try:
+    import gymnasium as _gymnasium
+except ImportError:  # the environments need Gymnasium; the rest does not
+    pass
+else:
+    from .gym import register as _register
+
+    _register()
+    del _gymnasium, _register
+
 __all__ = [
     "CMAES",
     "SNES",

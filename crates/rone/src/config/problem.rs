@@ -52,6 +52,14 @@ impl ProblemConfig {
         }
     }
 
+    /// The `[problem]` section from its TOML table, its values checked as an
+    /// experiment's are (the Python package's environments take one).
+    pub fn from_checked_table(table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
+        let problem = Self::from_table(table, origin)?;
+        problem.validate(origin)?;
+        Ok(problem)
+    }
+
     /// The same problem with its defaults filled in.
     pub fn resolved(&self) -> Self {
         match self {

@@ -318,6 +318,11 @@ impl DoublePole {
         }
     }
 
+    /// Control steps of a full episode.
+    pub fn max_steps(&self) -> u32 {
+        self.config.max_steps
+    }
+
     /// Whether `state` is outside the limits; a non-finite state always is.
     pub fn failed(&self, s: &State) -> bool {
         let angle = self.config.angle_limit;
