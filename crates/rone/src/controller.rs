@@ -51,6 +51,7 @@ use crate::config::{ProblemConfig, describe_schema_error};
 use crate::eval::{Evaluator, threads_or_cores};
 use crate::files::{CONTROLLER_LIMIT, ReadError, read_text};
 use crate::problems::{EpisodeError, Problem};
+use crate::variation::Conditions;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -209,11 +210,21 @@ impl ControllerFile {
         evaluator: &Evaluator,
     ) -> Result<Vec<f64>, EpisodeError> {
         let conditions = problem.variation_space().eval_conditions(seed, episodes);
+        self.scores_on(problem, &conditions, evaluator)
+    }
+
+    /// The controller's scores on `conditions` of `problem`, one per condition.
+    pub fn scores_on(
+        &self,
+        problem: &dyn Problem,
+        conditions: &[Conditions],
+        evaluator: &Evaluator,
+    ) -> Result<Vec<f64>, EpisodeError> {
         let returns = evaluator.evaluate(
             problem,
             &self.body.encoding(),
             &[self.body.genotype()],
-            &conditions,
+            conditions,
         )?;
         Ok(returns.row(0).to_vec())
     }
@@ -294,11 +305,11 @@ pub fn evaluate(
     let evaluator = Evaluator::new(threads_or_cores(threads))
         .map_err(|e| EvaluationError::Threads(e.to_string()))?;
     problem.check()?;
-    let scores = controller.scores(problem.as_ref(), seed, episodes, &evaluator)?;
     let space = problem.variation_space();
+    let conditions = space.eval_conditions(seed, episodes);
+    let scores = controller.scores_on(problem.as_ref(), &conditions, &evaluator)?;
     let every_episode = each.then(|| {
-        space
-            .eval_conditions(seed, episodes)
+        conditions
             .into_iter()
             .zip(&scores)
             .map(|(conditions, &score)| EpisodeScore {
