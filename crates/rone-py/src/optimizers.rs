@@ -8,7 +8,7 @@
 //! maximised. NEAT is not among them: its candidates are networks that grow, not rows of
 //! an array (`rone.evolve` runs it).
 
-use crate::values::{check_length, first_nan, float_vector, to_python, toml_table};
+use crate::values::{check_length, float_vector, to_python, toml_table};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -143,11 +143,6 @@ impl Optimizer {
     }
 }
 
-/// A vector of the search as a 1-D array.
-fn vector<'py>(py: Python<'py>, values: &[f64]) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_slice(py, values)
-}
-
 #[pymethods]
 impl Optimizer {
     /// The candidates of the next generation, one per row: an array of shape (λ, dim).
@@ -185,7 +180,7 @@ impl Optimizer {
         };
         let fitness = float_vector(fitness, "fitness")?;
         check_length(&fitness, asked, "fitness")?;
-        if let Some(i) = first_nan(&fitness) {
+        if let Some(i) = fitness.iter().position(|v| v.is_nan()) {
             return Err(PyValueError::new_err(format!(
                 "fitness[{i}] is NaN: give every candidate a number (-inf for one that failed)"
             )));
@@ -220,14 +215,14 @@ impl Optimizer {
     /// parents instead.
     #[getter]
     fn mean<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.search.centre().map(|c| vector(py, c))
+        self.search.centre().map(|c| PyArray1::from_slice(py, c))
     }
 
     /// The step size: σ (sNES: the array of σ_i); for SSS the mean mutation size.
     #[getter]
     fn sigma<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(match &self.search {
-            AnySearch::Snes(snes) => vector(py, &snes.sigma).into_any(),
+            AnySearch::Snes(snes) => PyArray1::from_slice(py, &snes.sigma).into_any(),
             search => search
                 .step_size()
                 .unwrap_or(f64::NAN)
@@ -241,7 +236,7 @@ impl Optimizer {
     #[getter]
     fn extra_candidate<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
         match self.search.extra_candidate()? {
-            Genotype::Vector(v) => Some(vector(py, &v)),
+            Genotype::Vector(v) => Some(PyArray1::from_slice(py, &v)),
             Genotype::Neat(_) => None,
         }
     }

@@ -111,11 +111,6 @@ pub fn check_length(values: &[f64], expected: usize, what: &str) -> PyResult<()>
     Ok(())
 }
 
-/// The position of the first NaN in `values`, if any.
-pub fn first_nan(values: &[f64]) -> Option<usize> {
-    values.iter().position(|v| v.is_nan())
-}
-
 /// The TOML `text` (from `origin`, named in errors) as Python values, for the
 /// `config.toml` of a run folder (Python before 3.11 has no TOML reader).
 #[pyfunction]
