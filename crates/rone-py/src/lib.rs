@@ -7,6 +7,7 @@
 //!
 //! Fitness is maximised, as everywhere in rone (pycma minimises).
 
+mod evolve;
 mod net;
 mod optimizers;
 mod problems;
@@ -21,5 +22,6 @@ fn _rone(m: &Bound<'_, PyModule>) -> PyResult<()> {
     optimizers::register(m)?;
     net::register(m)?;
     problems::register(m)?;
+    evolve::register(m)?;
     m.add_function(wrap_pyfunction!(values::toml_loads, m)?)
 }

@@ -113,6 +113,24 @@ impl PyNetwork {
         )
     }
 
+    /// The network of a controller file's body in JSON (what `to_json()` gives): a
+    /// fixed network's `network` and `parameters`, or NEAT's `genome` and
+    /// `activation_order`; checked, reset.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        let body: ControllerBody = serde_json::from_str(text).map_err(|e| {
+            PyValueError::new_err(format!(
+                "rone.Network.from_json: not a controller body: {e}"
+            ))
+        })?;
+        Self::from_body(body, None)
+    }
+
+    /// The body of a controller file, as JSON text (`from_json` reads it back).
+    fn to_json(&self) -> String {
+        serde_json::to_string(&self.body).expect("a body serialises")
+    }
+
     /// The number of parameters of a fixed network of this shape.
     #[staticmethod]
     #[pyo3(signature = (kind, inputs, hidden, outputs))]

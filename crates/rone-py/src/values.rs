@@ -4,7 +4,7 @@
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 /// The keyword arguments `keys` (from `origin`, named in errors) as the keys of a TOML
 /// section; a key given `None` is left out (its default applies).
@@ -14,32 +14,64 @@ pub fn toml_table(origin: &str, keys: Option<&Bound<'_, PyDict>>) -> PyResult<to
         return Ok(table);
     };
     for (key, value) in keys.iter() {
-        let key: String = key.extract()?;
+        let key: String = key.extract().map_err(|_| {
+            PyTypeError::new_err(format!("{origin}: the keys must be str, not {key:?}"))
+        })?;
         if value.is_none() {
             continue;
         }
-        let value = if value.is_instance_of::<PyBool>() {
-            toml::Value::Boolean(value.extract()?)
-        } else if value.is_instance_of::<PyInt>() {
-            let v: i64 = value.extract().map_err(|_| {
-                PyValueError::new_err(format!(
-                    "{origin}: {key} = {value} is not allowed: expected an integer of 64 bits"
-                ))
-            })?;
-            toml::Value::Integer(v)
-        } else if value.is_instance_of::<PyFloat>() {
-            toml::Value::Float(value.extract()?)
-        } else if value.is_instance_of::<PyString>() {
-            toml::Value::String(value.extract()?)
-        } else {
-            return Err(PyTypeError::new_err(format!(
-                "{origin}: {key} must be a bool, an int, a float or a str, not {}",
-                value.get_type().name()?
-            )));
-        };
+        let value = toml_value(origin, &key, &value)?;
         table.insert(key, value);
     }
     Ok(table)
+}
+
+/// The Python `value` of `key` as a TOML value: a bool, an int, a float, a str, a list or
+/// tuple of them, or a dict (a table, whose keys are named `key.name` in errors).
+fn toml_value(origin: &str, key: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    Ok(if value.is_instance_of::<PyBool>() {
+        toml::Value::Boolean(value.extract()?)
+    } else if value.is_instance_of::<PyInt>() {
+        let v: i64 = value.extract().map_err(|_| {
+            PyValueError::new_err(format!(
+                "{origin}: {key} = {value} is not allowed: expected an integer of 64 bits"
+            ))
+        })?;
+        toml::Value::Integer(v)
+    } else if value.is_instance_of::<PyFloat>() {
+        toml::Value::Float(value.extract()?)
+    } else if value.is_instance_of::<PyString>() {
+        toml::Value::String(value.extract()?)
+    } else if let Ok(dict) = value.cast::<PyDict>() {
+        let mut table = toml::Table::new();
+        for (name, item) in dict.iter() {
+            let name: String = name.extract().map_err(|_| {
+                PyTypeError::new_err(format!("{origin}: the keys of {key} must be str"))
+            })?;
+            if !item.is_none() {
+                let item = toml_value(origin, &format!("{key}.{name}"), &item)?;
+                table.insert(name, item);
+            }
+        }
+        toml::Value::Table(table)
+    } else if value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>() {
+        let items = value
+            .try_iter()?
+            .enumerate()
+            .map(|(i, item)| toml_value(origin, &format!("{key}[{i}]"), &item?))
+            .collect::<PyResult<Vec<_>>>()?;
+        toml::Value::Array(items)
+    } else if let Ok(v) = value.extract::<i64>() {
+        // numpy's integers and floats, which are not Python's.
+        toml::Value::Integer(v)
+    } else if let Ok(v) = value.extract::<f64>() {
+        toml::Value::Float(v)
+    } else {
+        return Err(PyTypeError::new_err(format!(
+            "{origin}: {key} must be a bool, an int, a float, a str, a list or a dict, not {}",
+            value.get_type().name()?
+        )));
+    })
 }
 
 /// A JSON value as the Python object it reads as (`json.loads` would give the same).

@@ -173,7 +173,8 @@ def test_ask_gives_rows_of_the_dimension_and_the_properties_read_back():
         ({"sigma0": -1.0}, ValueError, "sigma0 = -1 is not allowed"),
         ({"variant": "other"}, ValueError, "variant"),
         ({"population": 2**70}, ValueError, "population"),
-        ({"sigma0": [1.0]}, TypeError, "sigma0 must be a bool, an int, a float or a str"),
+        ({"sigma0": [1.0]}, ValueError, "algorithm.sigma0"),
+        ({"sigma0": object()}, TypeError, "sigma0 must be a bool, an int, a float, a str, a list"),
         ({"name": "xnes"}, ValueError, "name is not a key here"),
     ],
 )

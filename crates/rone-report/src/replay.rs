@@ -37,6 +37,9 @@ pub enum ReplayError {
     /// The controller races cars, which TORCS draws (`rone torcs trace`).
     #[error("{}: for car racing, rone torcs trace draws a lap", .0.display())]
     CarRacing(PathBuf),
+    /// The controller's environment is outside rone (`rone.evolve`'s).
+    #[error("{}: its environment is outside rone (problem.name = \"external\"); replay it where it runs, in Python", .0.display())]
+    External(PathBuf),
     /// The page could not be written.
     #[error("{}: cannot write: {source}", path.display())]
     Write {
@@ -61,6 +64,7 @@ pub fn write_page(path: &Path, seed: u64, out: &Path) -> Result<usize, ReplayErr
         ProblemConfig::SwarmForaging(c) => SwarmForaging::new(c).replay(&make, &condition),
         ProblemConfig::DoublePole(c) => DoublePole::new(c).replay(make().as_mut(), &condition),
         ProblemConfig::CarRacing(_) => return Err(ReplayError::CarRacing(path.to_path_buf())),
+        ProblemConfig::External(_) => return Err(ReplayError::External(path.to_path_buf())),
     };
     let title = format!(
         "{} — {} (seed {seed}): score {}",

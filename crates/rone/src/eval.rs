@@ -88,6 +88,13 @@ pub trait Episodes {
         conditions: &[Conditions],
     ) -> Result<Returns, EvaluationError>;
 
+    /// Whether `problem`'s episodes can run here, checked before a run's first episode:
+    /// the problem's own check, unless the episodes run outside the library (where an
+    /// external problem's do).
+    fn check(&self, problem: &dyn Problem) -> Result<(), EpisodeError> {
+        problem.check()
+    }
+
     /// Whether a generation can be lost midway ([`EvaluationError::Lost`]), so that the
     /// run loop keeps the search's state from before each generation to checkpoint it.
     fn can_lose_work(&self) -> bool {

@@ -551,7 +551,7 @@ pub fn run_using(
     evaluator: &dyn Episodes,
 ) -> Result<Summary, RunError> {
     let started = Instant::now();
-    problem.check()?;
+    evaluator.check(problem)?;
     let encoding = &experiment.encoding;
     let schedule = Schedule::new(
         experiment.seed,

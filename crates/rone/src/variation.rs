@@ -27,7 +27,8 @@ pub enum Sampling {
 }
 
 /// One environmental parameter and the range it is sampled from, uniformly.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Parameter {
     /// The parameter's name, e.g. `theta1`.
     pub name: String,

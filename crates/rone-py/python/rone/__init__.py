@@ -3,7 +3,8 @@
 The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``) take the
 keys of a rone experiment file's ``[algorithm]`` section as keyword arguments;
 ``Network`` steps a controller of rone's layout and ``load_controller`` reads a saved
-one (a run's ``best.json``); ``read_run`` reads a whole run folder.
+one (a run's ``best.json``); ``read_run`` reads a whole run folder; ``evolve`` runs
+rone's robust method on any Gymnasium environment, its episodes in worker processes.
 
 Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
 (pycma minimises; tell rone ``-f``).
@@ -22,9 +23,11 @@ from ._rone import (
     Network,
     OpenAIES,
     Optimizer,
+    WorkerError,
     __version__,
     load_controller,
 )
+from .evolve import evolve
 from .runs import Run, read_run
 
 try:
@@ -46,7 +49,9 @@ __all__ = [
     "OpenAIES",
     "Optimizer",
     "Run",
+    "WorkerError",
     "__version__",
+    "evolve",
     "load_controller",
     "read_run",
 ]

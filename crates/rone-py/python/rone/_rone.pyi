@@ -1,5 +1,6 @@
 """Type stubs of rone's native module (the classes ``rone`` re-exports)."""
 
+from collections.abc import Callable
 from typing import Any
 
 import os
@@ -113,6 +114,11 @@ class Network:
         """A loaded file's problem, performance, fitness, generation, evaluations, seed."""
     def to_dict(self) -> dict[str, Any]:
         """The network as a controller file holds it."""
+    def to_json(self) -> str:
+        """The body of a controller file, as JSON text."""
+    @staticmethod
+    def from_json(text: str) -> Network:
+        """The network of a controller file's body in JSON (what to_json gives)."""
 
 def load_controller(path: str | os.PathLike[str]) -> Network:
     """The controller saved at path (a rone-controller/1 file, such as best.json)."""
@@ -138,3 +144,18 @@ class DoublePoleEpisode:
     def description(self) -> dict[str, Any]: ...
     def reset(self, conditions: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def step(self, action: float) -> tuple[npt.NDArray[np.float64], float, bool, bool]: ...
+
+class WorkerError(RuntimeError):
+    """An episode of rone.evolve could not be run: its environment raised, or its worker
+    process died. The message holds the episode and the Python traceback."""
+
+def run_external(
+    sections: dict[str, Any],
+    out: str,
+    pool: Any,
+    workers: int,
+    resume: bool,
+    force: bool,
+    callback: Callable[[dict[str, Any]], None] | None,
+) -> None:
+    """The native half of rone.evolve: the run loop, its episodes run by pool."""

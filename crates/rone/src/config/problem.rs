@@ -7,6 +7,7 @@ use super::{ConfigError, deserialize_section, take_name};
 use crate::problems::Problem;
 use crate::problems::car_racing::{CarRacing, CarRacingConfig};
 use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
+use crate::problems::external::{External, ExternalConfig};
 use crate::problems::swarm::{SwarmConfig, SwarmForaging};
 use serde::{Deserialize, Serialize};
 
@@ -20,6 +21,9 @@ pub enum ProblemConfig {
     CarRacing(CarRacingConfig),
     /// Swarm foraging (`swarm-foraging`).
     SwarmForaging(SwarmConfig),
+    /// An environment outside rone (`external`), whose episodes whoever runs the
+    /// experiment supplies (the Python package's `rone.evolve`).
+    External(ExternalConfig),
 }
 
 impl Default for ProblemConfig {
@@ -43,11 +47,15 @@ impl ProblemConfig {
             "swarm-foraging" => Ok(ProblemConfig::SwarmForaging(deserialize_section(
                 body, "problem.", origin,
             )?)),
+            "external" => Ok(ProblemConfig::External(deserialize_section(
+                body, "problem.", origin,
+            )?)),
             other => Err(ConfigError::Invalid {
                 origin: origin.into(),
                 key: "problem.name".into(),
                 value: format!("{other:?}"),
-                expected: "double-pole, car-racing or swarm-foraging".into(),
+                expected: "double-pole, car-racing, swarm-foraging or external (rone.evolve's)"
+                    .into(),
             }),
         }
     }
@@ -66,6 +74,7 @@ impl ProblemConfig {
             ProblemConfig::DoublePole(c) => ProblemConfig::DoublePole(c.resolved()),
             ProblemConfig::CarRacing(c) => ProblemConfig::CarRacing(c.clone()),
             ProblemConfig::SwarmForaging(c) => ProblemConfig::SwarmForaging(c.clone()),
+            ProblemConfig::External(c) => ProblemConfig::External(c.clone()),
         }
     }
 
@@ -75,13 +84,18 @@ impl ProblemConfig {
             ProblemConfig::DoublePole(c) => Box::new(DoublePole::new(c)),
             ProblemConfig::CarRacing(c) => Box::new(CarRacing::new(c)),
             ProblemConfig::SwarmForaging(c) => Box::new(SwarmForaging::new(c)),
+            ProblemConfig::External(c) => Box::new(External::new(c)),
         }
     }
 
     /// The description saved with a controller: the name, the variant and every
-    /// parameter that differs from the variant's default.
+    /// parameter that differs from the variant's default (every key of an external
+    /// problem, which has no defaults).
     pub fn description(&self) -> serde_json::Value {
         let defaults = match self {
+            ProblemConfig::External(_) => {
+                return serde_json::to_value(self).expect("a problem serialises");
+            }
             ProblemConfig::DoublePole(c) => {
                 ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))
             }
@@ -105,6 +119,7 @@ impl ProblemConfig {
             ProblemConfig::DoublePole(c) => c.validate(),
             ProblemConfig::CarRacing(c) => c.validate(),
             ProblemConfig::SwarmForaging(c) => c.validate(),
+            ProblemConfig::External(c) => c.validate(),
         }
         .map_err(|(key, value, expected)| ConfigError::Invalid {
             origin: origin.into(),
@@ -161,5 +176,57 @@ mod tests {
             (experiment.encoding.inputs(), experiment.encoding.outputs()),
             (12, 2)
         );
+    }
+
+    /// CartPole-v1 as rone.evolve describes it.
+    const CARTPOLE: &str = "[problem]\nname = \"external\"\nenvironment = \"CartPole-v1\"\n\
+        observations = 4\nactions = 2\nparameters = [\n\
+        { name = \"length\", low = 0.25, high = 0.75 },\n\
+        { name = \"masspole\", low = 0.05, high = 0.2 },\n]\n";
+
+    #[test]
+    fn an_external_problem_takes_its_sizes_and_space_from_the_section() {
+        let e = Experiment::load(CARTPOLE, "cartpole.toml", &[]).unwrap();
+        let network = e.encoding.network().unwrap();
+        assert_eq!((network.inputs, network.outputs), (4, 2));
+        let problem = e.file.problem.build();
+        let names: Vec<&str> = problem
+            .variation_space()
+            .parameters
+            .iter()
+            .map(|p| p.name.as_str())
+            .collect();
+        assert_eq!(names, ["length", "masspole"]);
+        assert_eq!(
+            Experiment::load(&e.to_toml(), "config.toml", &[]).unwrap(),
+            e
+        );
+        let why = problem.check().unwrap_err().to_string();
+        assert!(
+            why.contains("rone.evolve") && why.contains("CartPole-v1"),
+            "{why}"
+        );
+    }
+
+    #[test]
+    fn bad_external_sections_name_the_key() {
+        let error = |text: &str| {
+            Experiment::load(text, "x.toml", &[])
+                .unwrap_err()
+                .to_string()
+        };
+        let e = error(&CARTPOLE.replace("actions = 2", "actions = 0"));
+        assert!(e.contains("problem.actions") && e.contains("from 1"), "{e}");
+        let e = error(&CARTPOLE.replace("high = 0.2", "high = 0.01"));
+        assert!(
+            e.contains("problem.parameters") && e.contains("masspole"),
+            "{e}"
+        );
+        let e = error(&CARTPOLE.replace("masspole", "length"));
+        assert!(e.contains("each name once"), "{e}");
+        let e = error(&CARTPOLE.replace("observations = 4\n", ""));
+        assert!(e.contains("observations"), "{e}");
+        let e = error(&CARTPOLE.replace("low = 0.25", "low = 0.25, step = 1"));
+        assert!(e.contains("step"), "{e}");
     }
 }

@@ -7,6 +7,7 @@
 pub mod car_racing;
 pub mod classic;
 pub mod double_pole;
+pub mod external;
 pub mod swarm;
 
 use crate::net::Controller;
