@@ -80,3 +80,61 @@ def test_an_episode_ends_and_bad_conditions_or_keys_are_refused():
         gymnasium.make("rone/DoublePole-v0", pole_mass=0.2)
     with pytest.raises(ValueError, match="max_steps = 0 is not allowed"):
         gymnasium.make("rone/DoublePole-v0", max_steps=0)
+
+
+@pytest.fixture(scope="module")
+def swarm_best(rone_cli, tmp_path_factory):
+    """A swarm run's best controller (two generations of short episodes)."""
+    folder = tmp_path_factory.mktemp("swarm")
+    experiment = folder / "swarm.toml"
+    experiment.write_text(
+        '[problem]\nname = "swarm-foraging"\nsteps = 150\n'
+        "[method]\nnee = 1\nnve = 2\nbudget = 60\ntest_episodes = 1\n"
+    )
+    rone_cli("run", experiment, "--out", folder / "run", "--seed", 1)
+    return folder / "run" / "best.json"
+
+
+def test_a_swarm_controller_scores_in_gymnasium_what_rone_eval_reports(rone_cli, swarm_best):
+    evaluation = json.loads(rone_cli("eval", swarm_best, "--episodes", 4, "--seed", 5, "--each"))
+    env = gymnasium.make("rone/SwarmForaging-v0", steps=150)
+    robots = env.unwrapped.robots
+    assert env.observation_space.shape == (robots, 15) and env.action_space.shape == (robots, 4)
+    assert env.unwrapped.parameters == evaluation["parameters"]
+    # One copy of the controller per robot, each with its own state, as in rone.
+    networks = [rone.load_controller(swarm_best) for _ in range(robots)]
+    scores = []
+    for e in evaluation["each"]:
+        options = {"conditions": e["conditions"], "episode_seed": e["episode_seed"]}
+        observation, info = env.reset(options=options)
+        assert info["episode_seed"] == e["episode_seed"]
+        for network in networks:
+            network.reset()
+        total, steps, done = 0.0, 0, False
+        while not done:
+            actions = np.stack([n.step(row) for n, row in zip(networks, observation)])
+            observation, reward, terminated, truncated, _ = env.step(actions)
+            total += reward
+            steps += 1
+            done = terminated or truncated
+        assert steps == 150 and not terminated
+        scores.append(total)
+    assert scores == [e["score"] for e in evaluation["each"]]  # the same bits
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(actions)
+    with pytest.raises(ValueError, match="actions has"):
+        env.reset(seed=1)
+        env.step(np.zeros((robots, 3)))
+    with pytest.raises(ValueError, match="problem.robots"):
+        gymnasium.make("rone/SwarmForaging-v0", robots=0)
+
+
+def test_the_swarm_draws_its_conditions_and_episode_seed_from_the_reset_seed():
+    env = gymnasium.make("rone/SwarmForaging-v0")
+    first, info = env.reset(seed=3)
+    again, info_again = env.reset(seed=3)
+    np.testing.assert_array_equal(first, again)
+    assert info == info_again and info["episode_seed"] == 3
+    assert list(info["conditions"]) == env.unwrapped.parameters[: len(info["conditions"])]
+    other, _ = env.reset(seed=4)
+    assert not np.array_equal(first, other)

@@ -415,7 +415,8 @@ pub fn default_folder(experiment: Option<&Path>, seed: u64) -> PathBuf {
 }
 
 /// Prepares a run as `rone run` does: loads its experiment with `overrides`
-/// (`section.key=value`) applied, and creates its folder (see [`create_run_folder`]), or
+/// (`section.key=value`) applied, checks that its episodes can run here, and creates
+/// its folder (see [`create_run_folder`]), or
 /// checks that the folder to resume holds a run and nothing but a run's files.
 /// `Ok(None)`: the run to resume is already finished.
 pub fn prepare(start: Start<'_>, overrides: &[String]) -> Result<Option<Prepared>, RunError> {
@@ -458,6 +459,8 @@ pub fn prepare(start: Start<'_>, overrides: &[String]) -> Result<Option<Prepared
                 format!("{origin} with the command line's settings")
             };
             let experiment = Experiment::load(&text, &origin, overrides)?;
+            // A problem whose episodes cannot run here stops the run before its folder.
+            experiment.file.problem.build().check()?;
             let folder =
                 out.map_or_else(|| default_folder(path, experiment.seed), Path::to_path_buf);
             create_run_folder(&folder, force)?;

@@ -89,6 +89,46 @@ fn a_new_run_is_prepared_from_a_file_or_the_default_with_its_overrides() {
 }
 
 #[test]
+fn an_external_problem_is_refused_before_its_folder_and_its_controllers_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("cartpole.toml");
+    std::fs::write(
+        &file,
+        "[problem]\nname = \"external\"\nenvironment = \"CartPole-v1\"\n\
+         observations = 4\nactions = 2\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let start = Start::New {
+        experiment: Some(&file),
+        out: Some(&out),
+        force: false,
+    };
+    let e = prepare(start, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("rone.evolve") && e.contains("CartPole-v1"),
+        "{e}"
+    );
+    assert!(!out.exists());
+    let best = dir.path().join("best.json");
+    let network = r#"{"kind": "feed-forward", "inputs": 4, "hidden": 0, "outputs": 2,
+        "activation": "tanh", "output_activation": "tanh"}"#;
+    std::fs::write(
+        &best,
+        format!(
+            r#"{{"format": "rone-controller/1", "problem": {{"name": "external",
+            "environment": "CartPole-v1", "observations": 4, "actions": 2}},
+            "network": {network}, "parameters": [0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+            "performance": 500.0, "fitness": 500.0, "generation": 5, "evaluations": 420,
+            "seed": 1}}"#
+        ),
+    )
+    .unwrap();
+    let e = evaluate(&best, 5, 1, 1, false).unwrap_err().to_string();
+    assert!(e.contains("rone.evolve"), "{e}");
+}
+
+#[test]
 fn a_run_to_resume_must_be_a_run_and_a_finished_one_is_left_alone() {
     let dir = tempfile::tempdir().unwrap();
     let e = prepare(Start::Resume(dir.path()), &[]).unwrap_err();

@@ -217,16 +217,28 @@ class _Pool:
             raise
 
     @staticmethod
-    def _receive(index, process, connection, doing):
+    def _died(index, process, doing) -> WorkerError:
+        process.join(1)
+        return WorkerError(
+            f"rone.evolve: worker {index} (pid {process.pid}) died while {doing}, "
+            f"exit code {process.exitcode}"
+        )
+
+    @classmethod
+    def _receive(cls, index, process, connection, doing):
         """The next message of a worker; a WorkerError if it died."""
         try:
             return connection.recv()
         except (EOFError, OSError):
-            process.join(1)
-            raise WorkerError(
-                f"rone.evolve: worker {index} (pid {process.pid}) died while {doing}, "
-                f"exit code {process.exitcode}"
-            ) from None
+            raise cls._died(index, process, doing) from None
+
+    @classmethod
+    def _send(cls, index, process, connection, message, doing):
+        """Sends a worker `message`; a WorkerError if it died."""
+        try:
+            connection.send(message)
+        except OSError:
+            raise cls._died(index, process, doing) from None
 
     def run(self, bodies, values, seeds, block) -> list[float]:
         """The scores of every candidate (`bodies`, controller bodies in JSON) on every
@@ -251,16 +263,26 @@ class _Pool:
                         ) from error
             return scores
         results: list[list[float] | None] = [None] * len(tasks)
-        for _, _, connection in self.workers:
-            connection.send(("batch", bodies, values, seeds))
+        for index, process, connection in self.workers:
+            self._send(index, process, connection, ("batch", bodies, values, seeds), "waiting")
         queue = iter(enumerate(tasks))
         busy: dict[Any, tuple[int, Any, Any, list[int]]] = {}
+
+        def running(held: list[int]) -> str:
+            """What a worker holding the tasks `held` is doing."""
+            if not held:
+                return "waiting for a task"
+            return "running " + "; ".join(
+                f"candidate {tasks[t][0]} on conditions {tasks[t][1]} to {tasks[t][2] - 1}"
+                for t in held
+            )
 
         def give(worker) -> None:
             index, process, connection = worker
             held = busy.setdefault(connection, (index, process, connection, []))[3]
             for task, (genome, start, end) in queue:
-                connection.send(("task", task, genome, start, end))
+                message = ("task", task, genome, start, end)
+                self._send(index, process, connection, message, running(held))
                 held.append(task)
                 if len(held) == self.IN_FLIGHT:
                     break
@@ -276,11 +298,7 @@ class _Pool:
                 if connection not in busy:
                     continue
                 index, process, _, held = busy[connection]
-                running = "; ".join(
-                    f"candidate {tasks[task][0]} on conditions {tasks[task][1]} to {tasks[task][2] - 1}"
-                    for task in held
-                )
-                message = self._receive(index, process, connection, f"running {running}")
+                message = self._receive(index, process, connection, running(held))
                 if message[0] == "error":
                     raise WorkerError(
                         f"rone.evolve: the episode of {message[2]} raised in worker {index}:\n{message[3]}"
