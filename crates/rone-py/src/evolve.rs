@@ -13,7 +13,7 @@
 
 use crate::values::{to_python, toml_table};
 use pyo3::create_exception;
-use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rone::body::ControllerBody;
@@ -196,10 +196,12 @@ fn run_error(error: RunError, out: &Path) -> PyErr {
              continue it, or force=True to replace it)",
             out.display()
         )),
-        RunError::Io { .. } | RunError::Read(_) => {
-            pyo3::exceptions::PyOSError::new_err(error.to_string())
-        }
-        RunError::Config(_) => PyValueError::new_err(error.to_string()),
+        RunError::Io { .. } | RunError::Read(_) => PyOSError::new_err(error.to_string()),
+        RunError::Config(_)
+        | RunError::Folder(_)
+        | RunError::Checkpoint(_)
+        | RunError::Records { .. }
+        | RunError::NotRunFolder(_) => PyValueError::new_err(error.to_string()),
         other => PyRuntimeError::new_err(other.to_string()),
     }
 }

@@ -126,7 +126,7 @@ def test_the_double_pole_evolves_as_rone_run_evolves_it(rone_cli, tmp_path):
         workers=0, method=method,
     )
     expected = rone.read_run(cli)
-    assert len(run.generations) > 3
+    assert len(run.generations["generation"]) > 3
     assert (cli / "generations.csv").read_bytes() == (run.folder / "generations.csv").read_bytes()
     np.testing.assert_array_equal(run.best.parameters, expected.best.parameters)
     for key in ["best_performance", "best_generation", "evaluations", "test"]:
@@ -185,7 +185,7 @@ def test_a_callback_stops_the_run_after_a_checkpoint_and_the_run_resumes(tmp_pat
     with pytest.raises(KeyboardInterrupt):
         cartpole(tmp_path, "stopped", workers=0, callback=callback)
     assert seen == [0, 1, 2, 3] and (out / "checkpoint.cbor").is_file()
-    assert len(rone.read_run(out).generations) == 4
+    assert len(rone.read_run(out).generations["generation"]) == 4
     resumed = cartpole(tmp_path, "stopped", workers=0, resume=True)
     assert folder_files(resumed.folder) == folder_files(cartpole(tmp_path, "whole", workers=0).folder)
     # Finished, the run is returned as it is; another experiment in its folder is refused.
@@ -225,3 +225,8 @@ def test_bad_arguments_are_refused_before_any_episode(tmp_path):
     (tmp_path / "bad").mkdir()
     with pytest.raises(ValueError, match="already exists"):
         evolve()
+    # A folder that is not a run's is never replaced.
+    (tmp_path / "bad" / "notes.txt").write_text("mine")
+    with pytest.raises(ValueError, match="notes.txt"):
+        evolve(force=True)
+    assert (tmp_path / "bad" / "notes.txt").read_text() == "mine"

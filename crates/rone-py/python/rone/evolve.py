@@ -128,10 +128,6 @@ class _Episodes:
             if terminated or truncated or steps == self.max_steps:
                 return total
 
-    def task(self, genome: int, start: int, end: int) -> list[float]:
-        """The scores of candidate `genome` on conditions `start` to `end` (excluded)."""
-        return [self.episode(genome, column) for column in range(start, end)]
-
     def describe(self, genome: int, column: int) -> str:
         """The episode, for an error message."""
         conditions = dict(zip(self.names, self.values[column]))
