@@ -161,18 +161,27 @@ fn experiment(sections: &Bound<'_, PyDict>) -> PyResult<Experiment> {
     Ok(experiment)
 }
 
-/// Whether the run in `out` is to be resumed (false: start it): a folder with a
-/// `config.toml` is checked to hold only a run's files and, if finished, this
-/// experiment's run (`Ok(None)`: nothing left to do).
-fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Option<bool>> {
+/// What `resume=True` finds in a run folder.
+enum Found {
+    /// No run: the folder is made, the run starts.
+    Nothing,
+    /// An unfinished run, to continue from its checkpoint.
+    Unfinished,
+    /// This experiment's finished run: nothing left to do.
+    Finished,
+}
+
+/// What is in `out` to resume: a folder with a `config.toml` must hold only a run's
+/// files and, if finished, be this experiment's run; a folder without one is made.
+fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Found> {
     let config = out.join("config.toml");
     if !config.is_file() {
         create_run_folder(out, false).map_err(|e| run_error(e, out))?;
-        return Ok(Some(false));
+        return Ok(Found::Nothing);
     }
     run_folder_files(out).map_err(|e| PyValueError::new_err(e.to_string()))?;
     if !is_finished(out) {
-        return Ok(Some(true));
+        return Ok(Found::Unfinished);
     }
     let text = read_text(&config, "a run's config.toml", CONFIG_LIMIT)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -185,7 +194,7 @@ fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Option<bool>> 
             out.display()
         )));
     }
-    Ok(None)
+    Ok(Found::Finished)
 }
 
 /// A library error as the Python exception it is.
@@ -251,8 +260,9 @@ pub fn run_external(
     pool.call_method0(py, "start")?;
     let resuming = if resume && !force {
         match resume_folder(&out, &experiment)? {
-            Some(resuming) => resuming,
-            None => return Ok(()),
+            Found::Nothing => false,
+            Found::Unfinished => true,
+            Found::Finished => return Ok(()),
         }
     } else {
         create_run_folder(&out, force).map_err(|e| run_error(e, &out))?;

@@ -80,7 +80,9 @@ impl ExternalConfig {
 /// An external problem: its sizes and variation space, no episodes of its own.
 #[derive(Clone, Debug)]
 pub struct External {
-    config: ExternalConfig,
+    environment: String,
+    observations: usize,
+    actions: usize,
     space: VariationSpace,
 }
 
@@ -88,10 +90,12 @@ impl External {
     /// The problem of `config` (validated).
     pub fn new(config: &ExternalConfig) -> Self {
         External {
+            environment: config.environment.clone(),
+            observations: config.observations as usize,
+            actions: config.actions as usize,
             space: VariationSpace {
                 parameters: config.parameters.clone(),
             },
-            config: config.clone(),
         }
     }
 
@@ -100,7 +104,7 @@ impl External {
         EpisodeError(format!(
             "problem.name = \"external\" ({}): its episodes run where the environment is, \
              in Python through rone.evolve, not in rone itself",
-            self.config.environment
+            self.environment
         ))
     }
 }
@@ -111,11 +115,11 @@ impl Problem for External {
     }
 
     fn observation_size(&self) -> usize {
-        self.config.observations as usize
+        self.observations
     }
 
     fn action_size(&self) -> usize {
-        self.config.actions as usize
+        self.actions
     }
 
     fn score(&self, _: Candidate<'_>, _: &[Conditions], _: &mut [f64]) -> Result<(), EpisodeError> {
