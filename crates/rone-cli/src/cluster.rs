@@ -25,7 +25,7 @@ pub fn main(command: Command) -> ExitCode {
     let mpi = match Mpi::init() {
         Ok(mpi) => mpi,
         Err(e) => {
-            eprintln!("error: cannot start MPI: {e}");
+            say!("error: cannot start MPI: {e}");
             return ExitCode::FAILURE;
         }
     };
@@ -37,21 +37,21 @@ pub fn main(command: Command) -> ExitCode {
         let stop = match stop_flag(false) {
             Ok(stop) => stop,
             Err(e) => {
-                eprintln!("error: rank {}: {e}", mpi.rank());
+                say!("error: rank {}: {e}", mpi.rank());
                 mpi.abort(1)
             }
         };
         return match serve(&mpi, Some(stop)) {
             Ok(()) => end(&mpi, ExitCode::SUCCESS),
             Err(e) => {
-                eprintln!("error: rank {}: {e}", mpi.rank());
+                say!("error: rank {}: {e}", mpi.rank());
                 mpi.abort(1)
             }
         };
     }
     if !matches!(command, Command::Run(_) | Command::Sweep(_)) {
         quit_all(&mpi);
-        eprintln!(
+        say!(
             "error: only rone run and rone sweep spread over the ranks of an MPI job; run this \
              command without mpirun"
         );
@@ -61,7 +61,7 @@ pub fn main(command: Command) -> ExitCode {
     // the ordinary binary's "stopping at the end of this generation" is not said.
     if let Err(e) = stop_flag(false) {
         quit_all(&mpi);
-        eprintln!("error: {e}");
+        say!("error: {e}");
         return end(&mpi, ExitCode::FAILURE);
     }
     let result = execute(command, Some(&mpi));
@@ -69,7 +69,7 @@ pub fn main(command: Command) -> ExitCode {
     match &result {
         // Stopped by a signal midway through a generation, with a checkpoint.
         Err(error) if signalled && interrupted(error) => {
-            eprintln!("{error}");
+            say!("{error}");
             quit_all(&mpi);
             end(&mpi, ExitCode::from(STOPPED))
         }
@@ -91,7 +91,7 @@ fn end(mpi: &Mpi, status: ExitCode) -> ExitCode {
     if mpi.flush(Duration::from_secs(10)) {
         status
     } else {
-        eprintln!(
+        say!(
             "error: rank {}: messages to another rank were not delivered in 10 s; ending the job",
             mpi.rank()
         );

@@ -13,8 +13,9 @@ use rone::problems::car_racing::{CarRacing, CarRacingConfig, CarSetup, Gears, To
 use rone::run::{
     Control, GenerationRecord, Observer, RunError, Start, prepare, run_using, run_with,
 };
+use rone::run_folder::RunFolder;
 use rone::schedule::Budget;
-use rone::sweep::{Shard, SlurmArray, Sweep, SweepError};
+use rone::sweep::{Shard, SlurmArray, Sweep, SweepError, SweepOptions};
 use rone_mpi::{Cluster, Transport};
 use rone_report::replay::write_page;
 use rone_report::report::Report;
@@ -22,8 +23,15 @@ use rone_report::reproduce::{Reproduction, Study, reproduce};
 use rone_report::trace::{LapDriver, trace_lap};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// `eprintln!` that never panics: a message to a closed stderr is dropped.
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
 
 #[cfg(feature = "mpi")]
 mod cluster;
@@ -205,6 +213,10 @@ struct SweepArgs {
     /// With --slurm: each array task's wall-time limit, as Slurm writes it.
     #[arg(long, default_value = "24:00:00", requires = "slurm")]
     time: String,
+    /// A run folder that holds a run of another experiment is moved aside (to
+    /// NAME.foreign) and the run run again; without it, the sweep stops and names it.
+    #[arg(long)]
+    redo_foreign: bool,
 }
 
 /// The arguments of `rone classic`.
@@ -309,39 +321,50 @@ const STOPPED: u8 = 75;
 
 /// A flag that SIGINT and SIGTERM set, so that a run stops at the end of its generation
 /// with a checkpoint; a second signal ends the process at once (exit status 128 + the
-/// signal's number), which leaves the last checkpoint valid. A thread says on the terminal
-/// that the stop is coming.
+/// signal's number) or, if it is writing a file, as soon as the file is whole, which
+/// leaves the last checkpoint valid and no temporary behind. A thread says on the
+/// terminal what the stop will do.
 fn stop_on_signals() -> Result<&'static AtomicBool> {
     stop_flag(true)
 }
 
-/// [`stop_on_signals`], saying on the terminal that the stop is coming if `say`.
+/// Set once a run has spent its budget ([`Observer::finishing`]): a stop then waits for
+/// its final post-evaluation and test, and the run ends with its summary.
+static FINISHING: AtomicBool = AtomicBool::new(false);
+
+/// [`stop_on_signals`], saying on the terminal what the stop will do if `say`.
 fn stop_flag(say: bool) -> Result<&'static AtomicBool> {
     use signal_hook::consts::{SIGINT, SIGTERM};
-    static STOP: std::sync::LazyLock<Arc<AtomicBool>> =
-        std::sync::LazyLock::new(|| Arc::new(AtomicBool::new(false)));
-    // Registered once: a second pair of handlers would end the process on the first
-    // signal.
+    static STOP: AtomicBool = AtomicBool::new(false);
+    // Registered once: a second handler would end the process on the first signal.
     static REGISTERED: std::sync::OnceLock<std::io::Result<()>> = std::sync::OnceLock::new();
     let registered = REGISTERED.get_or_init(|| {
         for signal in [SIGINT, SIGTERM] {
-            // The first handler ends the process if the flag is already set: on the
-            // second signal.
-            signal_hook::flag::register_conditional_shutdown(
-                signal,
-                128 + signal,
-                Arc::clone(&STOP),
-            )?;
-            signal_hook::flag::register(signal, Arc::clone(&STOP))?;
+            let handler = move || {
+                if STOP.swap(true, Ordering::SeqCst) {
+                    rone::files::exit_after_writes(128 + signal);
+                }
+            };
+            // SAFETY: the handler only touches atomics and calls `_exit`, both
+            // async-signal-safe.
+            unsafe { signal_hook::low_level::register(signal, handler) }?;
         }
         if say {
             std::thread::spawn(|| {
                 while !STOP.load(Ordering::SeqCst) {
                     std::thread::sleep(std::time::Duration::from_millis(100));
                 }
-                eprintln!(
-                    "\nstopping at the end of this generation, with a checkpoint (a second signal stops at once)"
-                );
+                if FINISHING.load(Ordering::SeqCst) {
+                    say!(
+                        "\nthe budget is spent: the run ends when its final test does, with its \
+                         summary; a second signal stops at once, and resuming then repeats the test"
+                    );
+                } else {
+                    say!(
+                        "\nstopping at the end of this generation, with a checkpoint (a run in its \
+                         final test ends with its summary instead; a second signal stops at once)"
+                    );
+                }
             });
         }
         Ok(())
@@ -376,7 +399,7 @@ fn stopped_or(result: Result<()>) -> Result<Option<u8>> {
             if matches!(e.downcast_ref(), Some(RunError::Stopped { .. }))
                 || matches!(e.downcast_ref(), Some(SweepError::Stopped(_))) =>
         {
-            eprintln!("{e}");
+            say!("{e}");
             Ok(Some(STOPPED))
         }
         other => other.map(|()| None),
@@ -387,6 +410,12 @@ fn stopped_or(result: Result<()>) -> Result<Option<u8>> {
 struct Progress(ProgressBar);
 
 impl Observer for Progress {
+    fn finishing(&mut self) {
+        FINISHING.store(true, Ordering::SeqCst);
+        self.0
+            .set_message("the budget is spent: the final post-evaluation and test");
+    }
+
     fn generation(&mut self, record: &GenerationRecord, budget: &Budget) {
         self.0.set_length(budget.limit());
         self.0.set_position(budget.used());
@@ -422,16 +451,38 @@ fn run_command(args: RunArgs, ranks: Option<&dyn Transport>) -> Result<()> {
         },
     };
     match prepare(start, &overrides)? {
-        Some(prepared) => run_experiment(
-            &prepared.experiment,
-            &prepared.folder,
-            quiet,
-            prepared.resume,
-            ranks,
-        ),
+        Some(prepared) => {
+            if !prepared.removed.is_empty() {
+                let names: Vec<String> = prepared
+                    .removed
+                    .iter()
+                    .map(|f| {
+                        f.file_name()
+                            .unwrap_or_default()
+                            .to_string_lossy()
+                            .into_owned()
+                    })
+                    .collect();
+                say!(
+                    "{}: --force removed the run it held ({}) to start a new one",
+                    prepared.folder.path().display(),
+                    names.join(", ")
+                );
+            }
+            for notice in &prepared.notices {
+                say!("{notice}");
+            }
+            run_experiment(
+                &prepared.experiment,
+                &prepared.folder,
+                quiet,
+                prepared.resume,
+                ranks,
+            )
+        }
         None => {
             let dir = resume.expect("only a resumed run can be finished already");
-            eprintln!("{}: the run is already finished", dir.display());
+            say!("{}: the run is already finished", dir.display());
             Ok(())
         }
     }
@@ -442,11 +493,12 @@ fn run_command(args: RunArgs, ranks: Option<&dyn Transport>) -> Result<()> {
 /// process's threads, or over the ranks of an MPI job (this being rank 0).
 fn run_experiment(
     experiment: &Experiment,
-    out: &Path,
+    folder: &RunFolder,
     quiet: bool,
     resume: bool,
     ranks: Option<&dyn Transport>,
 ) -> Result<()> {
+    let out = folder.path();
     let stop = stop_on_signals()?;
     let bar = if quiet {
         ProgressBar::hidden()
@@ -468,7 +520,7 @@ fn run_experiment(
     };
     let (result, traffic) = match ranks {
         None => (
-            run_with(experiment, problem.as_ref(), out, &mut progress, control),
+            run_with(experiment, problem.as_ref(), folder, &mut progress, control),
             None,
         ),
         Some(transport) => {
@@ -476,7 +528,7 @@ fn run_experiment(
             let result = run_using(
                 experiment,
                 problem.as_ref(),
-                out,
+                folder,
                 &mut progress,
                 control,
                 &cluster,
@@ -488,7 +540,7 @@ fn run_experiment(
     let summary = result?;
     if let (Some((ranks, traffic)), false) = (traffic, quiet) {
         let per = |bytes: u64| bytes / summary.generations.max(1);
-        eprintln!(
+        say!(
             "{ranks} ranks, {} threads: rank 0 sent {} and received {} bytes a generation",
             summary.threads,
             per(traffic.sent),
@@ -496,7 +548,7 @@ fn run_experiment(
         );
     }
     if !quiet {
-        eprintln!(
+        say!(
             "{}: {} generations, {} episodes; best performance {:.4} (generation {}){}",
             out.display(),
             summary.generations,
@@ -513,15 +565,24 @@ fn run_experiment(
 }
 
 fn eval_command(path: &Path, episodes: usize, seed: u64, threads: usize, each: bool) -> Result<()> {
-    anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
     let evaluation = rone::controller::evaluate(path, episodes, seed, threads, each)?;
-    println!("{}", serde_json::to_string_pretty(&evaluation)?);
+    emit(&serde_json::to_string_pretty(&evaluation)?)?;
+    Ok(())
+}
+
+/// Checks `--runs` of `rone functions` and `rone classic`: from 1 to a sweep's most.
+fn check_runs(runs: usize) -> Result<()> {
+    anyhow::ensure!(
+        (1..=rone::sweep::MAX_RUNS).contains(&runs),
+        "--runs {runs}: from 1 to {}",
+        rone::sweep::MAX_RUNS
+    );
     Ok(())
 }
 
 fn functions_command(args: FunctionsArgs) -> Result<()> {
     anyhow::ensure!(args.dim >= 1, "--dim must be at least 1");
-    anyhow::ensure!(args.runs >= 1, "--runs must be at least 1");
+    check_runs(args.runs)?;
     anyhow::ensure!(args.target.is_finite(), "--target must be a finite number");
     anyhow::ensure!(
         args.x0.is_none_or(f64::is_finite),
@@ -543,12 +604,12 @@ fn functions_command(args: FunctionsArgs) -> Result<()> {
         seed: args.seed,
     }
     .run()?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    emit(&serde_json::to_string_pretty(&report)?)?;
     Ok(())
 }
 
 fn classic_command(args: ClassicArgs) -> Result<()> {
-    anyhow::ensure!(args.runs >= 1, "--runs must be at least 1");
+    check_runs(args.runs)?;
     let origin = "the command line";
     let default = args.task.default_controller();
     let controller = ControllerConfig {
@@ -567,11 +628,12 @@ fn classic_command(args: ClassicArgs) -> Result<()> {
         origin,
     )?
     .run();
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    emit(&serde_json::to_string_pretty(&report)?)?;
     Ok(())
 }
 
 fn sweep_command(args: SweepArgs, ranks: Option<&dyn Transport>) -> Result<()> {
+    let jobs = threads_or_cores(args.jobs).map_err(|e| anyhow::anyhow!("--jobs: {e}"))?;
     let sweep = Sweep::read(&args.sweep)?;
     let out = args
         .out
@@ -587,11 +649,12 @@ fn sweep_command(args: SweepArgs, ranks: Option<&dyn Transport>) -> Result<()> {
             transport,
             &sweep,
             &out,
-            threads_or_cores(args.jobs),
+            jobs,
+            args.redo_foreign,
             Some(stop_on_signals()?),
             rank_timeout()?,
         )?;
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        emit(&serde_json::to_string_pretty(&report)?)?;
         return Ok(());
     }
     if let Some(tasks) = args.slurm {
@@ -603,27 +666,29 @@ fn sweep_command(args: SweepArgs, ranks: Option<&dyn Transport>) -> Result<()> {
             cpus: args.jobs.max(1),
             time: &args.time,
         })?;
-        eprintln!(
+        say!(
             "{}: submit with: sbatch {}",
             script.display(),
             script.display()
         );
         return Ok(());
     }
-    let shard = args.shard.unwrap_or(Shard::WHOLE);
     let report = sweep.run_shard(
         &out,
-        threads_or_cores(args.jobs),
-        shard,
-        Some(stop_on_signals()?),
+        &SweepOptions {
+            jobs,
+            shard: args.shard.unwrap_or(Shard::WHOLE),
+            stop: Some(stop_on_signals()?),
+            redo_foreign: args.redo_foreign,
+        },
     )?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    emit(&serde_json::to_string_pretty(&report)?)?;
     Ok(())
 }
 
 fn reproduce_command(options: &Reproduction) -> Result<()> {
     let done = reproduce(options, Some(stop_on_signals()?))?;
-    eprintln!(
+    say!(
         "{}: {} runs ({} already finished)",
         done.folder.display(),
         done.sweep.runs,
@@ -643,7 +708,7 @@ fn report_command(dir: &Path, compare: Option<&str>) -> Result<()> {
 /// Says on stderr where the report of `dir` is and what it holds.
 fn say_report(dir: &Path, report: &Report) {
     let missing: usize = report.rows.iter().map(|r| r.missing.len()).sum();
-    eprintln!(
+    say!(
         "{}: {} cells, {} comparisons{}",
         dir.join("report.md").display(),
         report.rows.len(),
@@ -658,7 +723,7 @@ fn say_report(dir: &Path, report: &Report) {
 
 fn replay_command(path: &Path, seed: u64, out: &Path) -> Result<()> {
     let frames = write_page(path, seed, out)?;
-    eprintln!("{}: {frames} frames", out.display());
+    say!("{}: {frames} frames", out.display());
     Ok(())
 }
 
@@ -669,8 +734,12 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
             let findings = torcs.findings();
             for f in &findings {
                 match &f.problem {
-                    None => println!("ok       {} ({})", f.what, f.path.display()),
-                    Some(fix) => println!("MISSING  {} ({}): {fix}", f.what, f.path.display()),
+                    None => emit(&format!("ok       {} ({})", f.what, f.path.display()))?,
+                    Some(fix) => emit(&format!(
+                        "MISSING  {} ({}): {fix}",
+                        f.what,
+                        f.path.display()
+                    ))?,
                 }
             }
             let missing = findings.iter().filter(|f| f.problem.is_some()).count();
@@ -680,11 +749,10 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 findings.len()
             );
             let record = CarRacing::trial_race()?;
-            println!(
+            emit(&format!(
                 "ok       TORCS races: Inferno drove {:.1} m in 10 simulated seconds",
                 record.distance
-            );
-            Ok(())
+            ))
         }
         TorcsCommand::Baseline {
             driver,
@@ -700,7 +768,11 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 driver == "inferno",
                 "--driver {driver}: the only baseline driver is inferno"
             );
-            anyhow::ensure!(episodes > 0, "--episodes must be at least 1");
+            anyhow::ensure!(
+                (1..=rone::config::MAX_EPISODES as usize).contains(&episodes),
+                "--episodes {episodes}: from 1 to {}",
+                rone::config::MAX_EPISODES
+            );
             let gears = rone::config::from_name(
                 "--gears",
                 &[("paper", Gears::Paper), ("own", Gears::Own)],
@@ -739,9 +811,9 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 seed,
                 gears,
                 fuel,
-                threads_or_cores(threads),
+                threads_or_cores(threads).map_err(|e| anyhow::anyhow!("--threads: {e}"))?,
             )?;
-            println!("{}", serde_json::to_string_pretty(&baseline)?);
+            emit(&serde_json::to_string_pretty(&baseline)?)?;
             Ok(())
         }
         TorcsCommand::Trace {
@@ -756,7 +828,7 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 _ => anyhow::bail!("give a controller file or --inferno, not both"),
             };
             let lap = trace_lap(driver, start, out.as_deref())?;
-            eprintln!(
+            say!(
                 "{}: {} raced {:.1} m ({} laps), top speed {:.0} km/h",
                 lap.png.display(),
                 lap.who,
@@ -827,6 +899,16 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
     }
 }
 
+/// Writes `text` and a line end to stdout; if its reader has gone (a closed pipe, as
+/// `rone eval … | head` leaves), the rest is dropped quietly.
+fn emit(text: &str) -> Result<()> {
+    use std::io::Write as _;
+    match writeln!(std::io::stdout().lock(), "{text}") {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}
+
 /// The exit status of a command's result, its error said on stderr.
 fn exit_status(result: Result<Option<u8>>) -> ExitCode {
     match result {
@@ -849,5 +931,5 @@ fn say_error(error: &anyhow::Error) {
             message = format!("{message}: {cause}");
         }
     }
-    eprintln!("error: {message}");
+    say!("error: {message}");
 }

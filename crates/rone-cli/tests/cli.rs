@@ -882,3 +882,384 @@ fn a_replay_plays_in_a_real_browser() {
         count((0xe8, 0xf0, 0xd8))
     );
 }
+
+/// A finished small run of the default experiment in `dir/name`.
+fn small_run(dir: &Path, name: &str) {
+    let mut args = vec!["run", "--out", name, "--quiet"];
+    args.extend(SHORT);
+    let output = rone(&args, dir);
+    assert!(output.status.success(), "{}", stderr(&output));
+}
+
+/// What is at `path`: a link's target, or a file's bytes (none if nothing is there).
+fn state(path: &Path) -> Option<Result<std::path::PathBuf, Vec<u8>>> {
+    let meta = std::fs::symlink_metadata(path).ok()?;
+    Some(if meta.is_symlink() {
+        Ok(std::fs::read_link(path).unwrap())
+    } else if meta.is_file() {
+        Err(std::fs::read(path).unwrap())
+    } else {
+        Err(Vec::new())
+    })
+}
+
+/// Makes the FIFO `path`.
+fn fifo(path: &Path) {
+    let name = std::ffi::CString::new(path.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: a valid C string.
+    assert_eq!(unsafe { libc::mkfifo(name.as_ptr(), 0o600) }, 0);
+}
+
+/// Every command that writes, pointed at a file rone did not write (the user's, its
+/// own input, a link, a FIFO, a figure or report of the user's), refuses and leaves
+/// the file, the link and its target as they were; pointed at its own output, it
+/// replaces it.
+#[test]
+fn no_command_writes_over_a_file_rone_did_not_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    small_run(p, "r");
+    std::fs::write(p.join("notes.md"), "my notes").unwrap();
+    std::fs::write(p.join("outside.txt"), "elsewhere").unwrap();
+    std::os::unix::fs::symlink(p.join("outside.txt"), p.join("page.html")).unwrap();
+    fifo(&p.join("pipe.html"));
+    write_small_grid(p, ["xnes", "sss"]);
+    let output = rone(&["sweep", "grid.toml", "--out", "s"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    std::fs::create_dir(p.join("t")).unwrap();
+    std::os::unix::fs::symlink(p.join("outside.txt"), p.join("t/report.md")).unwrap();
+    std::fs::create_dir(p.join("study")).unwrap();
+    std::fs::write(p.join("study/sweep.toml"), "# my sweep\n").unwrap();
+    let cases: [(&str, &[&str], &str, &[&str]); 9] = [
+        (
+            "a replay over its own controller",
+            &["replay", "r/best.json", "--out", "r/best.json"],
+            "r/best.json",
+            &["is the controller file being replayed"],
+        ),
+        (
+            "a replay over a run's config.toml",
+            &["replay", "r/best.json", "--out", "r/config.toml"],
+            "r/config.toml",
+            &["r/config.toml", "not a replay page written by rone"],
+        ),
+        (
+            "a replay over the user's notes",
+            &["replay", "r/best.json", "--out", "notes.md"],
+            "notes.md",
+            &["notes.md", "not a replay page written by rone"],
+        ),
+        (
+            "a replay through a link",
+            &["replay", "r/best.json", "--out", "page.html"],
+            "page.html",
+            &["page.html", "is a symbolic link"],
+        ),
+        (
+            "a replay into a FIFO",
+            &["replay", "r/best.json", "--out", "pipe.html"],
+            "pipe.html",
+            &["pipe.html", "is a FIFO"],
+        ),
+        (
+            "a report over the user's report.md",
+            &["report", "s"],
+            "s/report.md",
+            &["s/report.md", "not a sweep report written by rone"],
+        ),
+        (
+            "a report over the user's figure",
+            &["report", "s"],
+            "s/performance.png",
+            &["s/performance.png", "not a PNG figure drawn by rone"],
+        ),
+        (
+            "a study over the user's sweep file",
+            &[
+                "reproduce",
+                "table1",
+                "--scale",
+                "0.001",
+                "--replications",
+                "1",
+                "--out",
+                "study",
+            ],
+            "study/sweep.toml",
+            &[
+                "study/sweep.toml",
+                "not a study's sweep file written by rone",
+            ],
+        ),
+        (
+            "a forced run over its own experiment file",
+            &["run", "r/config.toml", "--out", "r", "--force"],
+            "r/config.toml",
+            &["r/config.toml", "which this command reads"],
+        ),
+    ];
+    for (name, args, protected, needles) in cases {
+        let path = p.join(protected);
+        match protected {
+            "s/report.md" => std::fs::write(&path, "# My own report\n").unwrap(),
+            "s/performance.png" => {
+                let _ = std::fs::remove_file(p.join("s/report.md"));
+                std::fs::write(&path, "my picture").unwrap();
+            }
+            _ => {}
+        }
+        let before = (state(&path), state(&p.join("outside.txt")));
+        let output = rone(args, p);
+        assert!(!output.status.success(), "{name}: it succeeded");
+        let message = stderr(&output);
+        assert!(!message.contains("panicked"), "{name}: {message}");
+        for needle in needles {
+            assert!(
+                message.contains(needle),
+                "{name}: {needle:?} missing from {message}"
+            );
+        }
+        assert_eq!(
+            (state(&path), state(&p.join("outside.txt"))),
+            before,
+            "{name}: the file was changed"
+        );
+        assert!(
+            state(&p.join(format!("{protected}.tmp"))).is_none(),
+            "{name}: a temporary was left"
+        );
+    }
+    // A report through a link named report.md, to a file outside the sweep folder.
+    std::fs::remove_file(p.join("s/performance.png")).unwrap();
+    std::fs::remove_file(p.join("s/report.md")).unwrap();
+    std::os::unix::fs::symlink(p.join("outside.txt"), p.join("s/report.md")).unwrap();
+    let output = rone(&["report", "s"], p);
+    assert!(
+        stderr(&output).contains("is a symbolic link"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(
+        std::fs::read_to_string(p.join("outside.txt")).unwrap(),
+        "elsewhere"
+    );
+    // rone's own outputs are replaced.
+    std::fs::remove_file(p.join("s/report.md")).unwrap();
+    for _ in 0..2 {
+        let output = rone(&["report", "s"], p);
+        assert!(output.status.success(), "{}", stderr(&output));
+        let output = rone(&["replay", "r/best.json", "--out", "mine.html"], p);
+        assert!(output.status.success(), "{}", stderr(&output));
+    }
+}
+
+/// `--force` works on the run folder however it is named (`.`, `DIR/.`, a link to it)
+/// and says what it removed; the folder that is removed from stays.
+#[test]
+fn force_resolves_its_folder_and_says_what_it_removed() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    small_run(p, "r");
+    std::os::unix::fs::symlink(p.join("r"), p.join("latest")).unwrap();
+    for (cwd, out) in [("r", "."), ("", "r/."), ("", "latest")] {
+        let mut args = vec!["run", "--out", out, "--force", "--quiet", "--seed", "4"];
+        args.extend(SHORT);
+        let output = rone(&args, &p.join(cwd));
+        let message = stderr(&output);
+        assert!(output.status.success(), "{out}: {message}");
+        assert!(
+            message.contains(
+                "--force removed the run it held (best.json, config.toml, \
+                              generations.csv, summary.json)"
+            ),
+            "{out}: {message}"
+        );
+        assert!(p.join("r/summary.json").is_file(), "{out}: no new run");
+        assert!(
+            std::fs::symlink_metadata(p.join("latest"))
+                .unwrap()
+                .is_symlink()
+        );
+        let config = std::fs::read_to_string(p.join("r/config.toml")).unwrap();
+        assert!(config.contains("seed = 4"), "{out}: {config}");
+    }
+}
+
+/// A write that fails midway (a full disk, here a file-size limit) leaves the file it
+/// would have replaced as it was and no temporary.
+#[test]
+fn a_failed_write_leaves_the_old_file_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    small_run(p, "r");
+    let output = rone(&["replay", "r/best.json", "--out", "page.html"], p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let before = std::fs::read(p.join("page.html")).unwrap();
+    assert!(before.len() > 4 << 10, "a page of {} bytes", before.len());
+    let limited = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "trap '' XFSZ; ulimit -f 4; exec '{}' replay r/best.json --seed 3 --out page.html",
+            env!("CARGO_BIN_EXE_rone")
+        ))
+        .current_dir(p)
+        .output()
+        .unwrap();
+    fails_with(&limited, &["page.html", "File too large"]);
+    assert_eq!(std::fs::read(p.join("page.html")).unwrap(), before);
+    assert!(!p.join("page.html.tmp").exists(), "a temporary was left");
+}
+
+/// Absurd input ends at once with a message naming what is wrong and what is allowed:
+/// no abort, no panic, no hang, no thousands of threads.
+#[test]
+fn absurd_input_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    small_run(p, "r");
+    write_small_grid(p, ["xnes", "sss"]);
+    fifo(&p.join("fifo.toml"));
+    std::fs::write(
+        p.join("line\nbreak.toml"),
+        std::fs::read(p.join("grid.toml")).unwrap(),
+    )
+    .unwrap();
+    let deep = format!("{}b=1", "a.".repeat(60_000));
+    let cases: [(&[&str], &[&str]); 12] = [
+        (
+            &["run", "--set", "run.threads=100000"],
+            &["run.threads", "at most"],
+        ),
+        (&["run", "--threads", "100000"], &["run.threads", "at most"]),
+        (
+            &["sweep", "grid.toml", "--jobs", "100000"],
+            &["--jobs", "at most"],
+        ),
+        (
+            &["eval", "r/best.json", "--episodes", "10000000000"],
+            &["10000000000 episodes", "1000000"],
+        ),
+        (
+            &["eval", "r/best.json", "--threads", "100000"],
+            &["100000 threads"],
+        ),
+        (&["run", "--set", &deep], &["60001 parts", "at most 8"]),
+        (
+            &["run", "--set", "method.nee=20\nmethod.nve=5"],
+            &["line break"],
+        ),
+        (&["run", "fifo.toml"], &["fifo.toml", "is a FIFO"]),
+        (&["sweep", "fifo.toml"], &["fifo.toml", "is a FIFO"]),
+        (
+            &[
+                "run",
+                "--set",
+                "algorithm.name=neat",
+                "--set",
+                "algorithm.population=100000",
+                "--set",
+                "method.nee=100000",
+            ],
+            &["method.nee", "one generation may hold"],
+        ),
+        (
+            &["sweep", "line\nbreak.toml", "--slurm", "2"],
+            &["newline", "batch script"],
+        ),
+        (
+            &["torcs", "baseline", "--episodes", "10000000000"],
+            &["--episodes 10000000000"],
+        ),
+    ];
+    for (args, needles) in cases {
+        let mut args = args.to_vec();
+        if args[0] == "run" {
+            args.extend(["--out", "refused"]);
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_rone"))
+            .args(&args)
+            .current_dir(p)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while child.try_wait().unwrap().is_none() {
+            if std::time::Instant::now() > deadline {
+                child.kill().unwrap();
+                panic!("{args:?} did not end in a minute");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        fails_with(&child.wait_with_output().unwrap(), needles);
+        assert!(!p.join("refused").exists(), "{args:?} made a run folder");
+    }
+    // A step size that overflows: a named error, and no controller of null parameters.
+    let mut args = vec![
+        "run",
+        "--out",
+        "diverged",
+        "--set",
+        "algorithm.sigma0=1e308",
+    ];
+    args.extend(SHORT);
+    fails_with(
+        &rone(&args, p),
+        &["generation 0", "diverged", "not all finite"],
+    );
+    assert!(!p.join("diverged/best.json").exists());
+}
+
+/// The README's first command (`cargo run --release -- run`) builds the `rone` binary
+/// and what it links, nothing else: the workspace's default members leave out the
+/// Python package's crate and the TORCS module, and nothing the binary depends on, by
+/// any path of the lock file (every feature and build script included), is PyO3.
+#[test]
+fn the_first_command_builds_no_python_and_no_torcs_module() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let read = |name: &str| -> toml::Table {
+        std::fs::read_to_string(root.join(name))
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let workspace = read("Cargo.toml");
+    let defaults: Vec<&str> = workspace["workspace"]["default-members"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert!(defaults.contains(&"crates/rone-cli"), "{defaults:?}");
+    for left_out in ["crates/rone-py", "crates/rone-torcs"] {
+        assert!(
+            !defaults.contains(&left_out),
+            "{left_out} is built by cargo run"
+        );
+    }
+    let lock = read("Cargo.lock");
+    let packages = lock["package"].as_array().unwrap();
+    let dependencies = |name: &str| -> Vec<String> {
+        packages
+            .iter()
+            .filter(|p| p["name"].as_str() == Some(name))
+            .flat_map(|p| p.get("dependencies").and_then(|d| d.as_array()).cloned())
+            .flatten()
+            .map(|d| d.as_str().unwrap().split(' ').next().unwrap().to_string())
+            .collect()
+    };
+    let mut seen = std::collections::BTreeSet::new();
+    let mut next = vec!["rone-cli".to_string()];
+    while let Some(name) = next.pop() {
+        if seen.insert(name.clone()) {
+            next.extend(dependencies(&name));
+        }
+    }
+    assert!(seen.contains("rone") && seen.contains("clap"), "{seen:?}");
+    for crate_name in ["pyo3", "pyo3-ffi", "numpy", "rone-py", "rone-torcs"] {
+        assert!(
+            !seen.contains(crate_name),
+            "the binary depends on {crate_name}"
+        );
+    }
+}

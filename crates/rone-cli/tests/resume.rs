@@ -142,6 +142,17 @@ fn killed_and_resumed(p: &Path, exp: &str, fractions: &[f64], stage: &str) -> us
     interrupted
 }
 
+/// Writes into `dir` `exp.toml` (xNES, [`experiment`]) and the sweep `grid.toml` of it
+/// with xNES and SSS, `replications` runs each.
+fn write_grid(dir: &Path, replications: usize) {
+    experiment(dir, "xnes");
+    let grid = format!(
+        "experiment = \"exp.toml\"\nreplications = {replications}\n\
+         [grid]\n\"algorithm.name\" = [\"xnes\", \"sss\"]\n"
+    );
+    std::fs::write(dir.join("grid.toml"), grid).unwrap();
+}
+
 fn kills_for(algorithm: &str, stage: &str) {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
@@ -182,10 +193,7 @@ fn neat_survives_kills() {
 fn a_sweep_survives_kills() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
-    experiment(p, "xnes");
-    let grid = "experiment = \"exp.toml\"\nreplications = 2\n\
-                [grid]\n\"algorithm.name\" = [\"xnes\", \"sss\"]\n";
-    std::fs::write(p.join("grid.toml"), grid).unwrap();
+    write_grid(p, 2);
     let sweep = |out| ["sweep", "grid.toml", "--out", out, "--jobs", "2"];
     succeeds(rone(&sweep("reference"), p, &[]));
     let total = rows(&p.join("reference"));
@@ -339,20 +347,40 @@ fn a_second_signal_stops_at_once_and_the_last_checkpoint_stays_valid() {
     assert_eq!(status.code(), Some(75), "{stderr}");
 }
 
-#[test]
-fn a_sweep_never_removes_what_rone_did_not_write() {
-    let dir = tempfile::tempdir().unwrap();
-    let p = dir.path();
+/// Writes into `dir` the sweep `grid.toml` of two quick replications of `exp.toml`.
+fn write_two_quick_runs(dir: &Path) {
     std::fs::write(
-        p.join("exp.toml"),
+        dir.join("exp.toml"),
         "[controller]\nhidden = 2\n[method]\nbudget = 3000\nnee = 5\nnve = 20\n",
     )
     .unwrap();
     std::fs::write(
-        p.join("grid.toml"),
+        dir.join("grid.toml"),
         "experiment = \"exp.toml\"\nreplications = 2\n",
     )
     .unwrap();
+}
+
+/// The JSON report of `rone` with `args` in `dir`, which must succeed.
+fn report_of(args: &[&str], dir: &Path) -> serde_json::Value {
+    let output = Command::new(env!("CARGO_BIN_EXE_rone"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+#[test]
+fn a_sweep_never_removes_what_rone_did_not_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    write_two_quick_runs(p);
     // An output folder of the user's, neither empty nor a sweep's: refused, kept.
     std::fs::create_dir(p.join("home")).unwrap();
     std::fs::write(p.join("home/thesis.tex"), "years of work").unwrap();
@@ -362,10 +390,10 @@ fn a_sweep_never_removes_what_rone_did_not_write() {
         "{stderr}"
     );
     assert!(!p.join("home/sweep.json").exists());
-    // A run folder of another configuration holding a file of the user's: not redone.
+    // A run folder holding a file of the user's, or a config.toml rone did not write:
+    // the sweep stops, naming it, and changes nothing, --redo-foreign or not.
     succeeds(rone(&["sweep", "grid.toml", "--out", "s"], p, &[]));
     let run = p.join("s/c000-r01");
-    std::fs::write(run.join("config.toml"), "# edited\n").unwrap();
     std::fs::remove_file(run.join("summary.json")).unwrap();
     std::fs::write(run.join("plot.py"), "mine").unwrap();
     let (status, stderr) = finish(rone(&["sweep", "grid.toml", "--out", "s"], p, &[]));
@@ -374,8 +402,286 @@ fn a_sweep_never_removes_what_rone_did_not_write() {
         std::fs::read_to_string(run.join("plot.py")).unwrap(),
         "mine"
     );
-    // Without it, the run is redone.
     std::fs::remove_file(run.join("plot.py")).unwrap();
+    std::fs::write(run.join("config.toml"), "# edited\n").unwrap();
+    for redo in [&[][..], &["--redo-foreign"]] {
+        let mut args = vec!["sweep", "grid.toml", "--out", "s"];
+        args.extend(redo);
+        let (status, stderr) = finish(rone(&args, p, &[]));
+        assert!(
+            !status.success() && stderr.contains("config.toml") && stderr.contains("left as it is"),
+            "{stderr}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(run.join("config.toml")).unwrap(),
+            "# edited\n"
+        );
+    }
+}
+
+/// The resolved experiment of `run`'s config.toml with `edit` applied to its text.
+fn edit_config(run: &Path, edit: impl Fn(&str) -> String) {
+    let config = run.join("config.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(&config, edit(&text)).unwrap();
+}
+
+/// Every file of the folder `dir` and of its subfolders, by path, with its bytes.
+fn tree(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut files = Vec::new();
+    let mut folders = vec![dir.to_path_buf()];
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                folders.push(path);
+            } else {
+                files.push((path.clone(), std::fs::read(&path).unwrap()));
+            }
+        }
+    }
+    files.sort();
+    files
+}
+
+#[test]
+fn a_finished_run_is_recognised_by_its_experiment_not_its_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    write_two_quick_runs(p);
     succeeds(rone(&["sweep", "grid.toml", "--out", "s"], p, &[]));
+    // A comment of the user's, and a key an older rone did not write (at its default):
+    // the same experiment, so the runs are finished and nothing is touched.
+    edit_config(&p.join("s/c000-r00"), |t| {
+        format!("# seed 1 of my study\n{t}")
+    });
+    edit_config(&p.join("s/c000-r01"), |t| {
+        t.lines()
+            .filter(|l| !l.starts_with("checkpoint_seconds"))
+            .map(|l| format!("{l}\n"))
+            .collect()
+    });
+    let before = tree(&p.join("s"));
+    let report = report_of(&["sweep", "grid.toml", "--out", "s"], p);
+    assert_eq!(
+        (report["skipped"].as_u64(), report["ran"].as_u64()),
+        (Some(2), Some(0))
+    );
+    assert_eq!(tree(&p.join("s")), before, "a finished run was touched");
+    // Another experiment in a run's folder: the sweep stops before any run, names it,
+    // and changes nothing.
+    let run = p.join("s/c000-r01");
+    edit_config(&run, |t| t.replace("nee = 5", "nee = 6"));
+    std::fs::remove_file(p.join("s/c000-r00/summary.json")).unwrap();
+    let before = tree(&p.join("s"));
+    let (status, stderr) = finish(rone(&["sweep", "grid.toml", "--out", "s"], p, &[]));
+    assert!(
+        !status.success()
+            && stderr.contains("c000-r01")
+            && stderr.contains("another experiment")
+            && stderr.contains("method.nee (6 in the folder, 5 here)")
+            && stderr.contains("--redo-foreign"),
+        "{stderr}"
+    );
+    assert_eq!(
+        tree(&p.join("s")),
+        before,
+        "a refused sweep changed the folder"
+    );
+    // With --redo-foreign it is moved aside, whole, and run again.
+    let foreign: Vec<(PathBuf, Vec<u8>)> = tree(&run);
+    let report = report_of(&["sweep", "grid.toml", "--out", "s", "--redo-foreign"], p);
+    assert_eq!(report["moved"][0], "c000-r01 → c000-r01.foreign");
+    assert_eq!(report["ran"], 2);
+    let aside = p.join("s/c000-r01.foreign");
+    let moved: Vec<(PathBuf, Vec<u8>)> = tree(&aside)
+        .into_iter()
+        .map(|(path, bytes)| (run.join(path.strip_prefix(&aside).unwrap()), bytes))
+        .collect();
+    assert_eq!(moved, foreign);
     assert!(run.join("summary.json").is_file());
+}
+
+#[test]
+fn two_sweeps_of_one_folder_share_its_runs_and_run_each_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    write_grid(p, 3);
+    let sweep = |out| {
+        Command::new(env!("CARGO_BIN_EXE_rone"))
+            .args(["sweep", "grid.toml", "--out", out, "--jobs", "1"])
+            .current_dir(p)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let reference = sweep("reference").wait_with_output().unwrap();
+    assert!(reference.status.success());
+    // The same sweep started twice on one folder, as a user in a second terminal would.
+    let (first, second) = (sweep("shared"), sweep("shared"));
+    let reports: Vec<serde_json::Value> = [first, second]
+        .into_iter()
+        .map(|child| {
+            let output = child.wait_with_output().unwrap();
+            assert!(
+                output.status.success(),
+                "{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            serde_json::from_slice(&output.stdout).unwrap()
+        })
+        .collect();
+    let count = |key: &str| {
+        reports
+            .iter()
+            .map(|r| r[key].as_u64().unwrap())
+            .sum::<u64>()
+    };
+    // Between them every run ran once: each run is either run, or left to the other, or
+    // found finished, by each.
+    assert_eq!(count("ran"), 6, "{reports:?}");
+    assert_eq!(
+        count("ran") + count("elsewhere") + count("skipped"),
+        12,
+        "{reports:?}"
+    );
+    for c in 0..2 {
+        for r in 0..3 {
+            let run = format!("c{c:03}-r{r:02}");
+            assert_same_results(
+                &p.join("reference").join(&run),
+                &p.join("shared").join(&run),
+            );
+        }
+    }
+}
+
+#[test]
+fn a_run_in_progress_cannot_be_resumed_or_replaced_by_another_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let exp = experiment(p, "xnes");
+    let long = [
+        "run",
+        exp,
+        "--out",
+        "run",
+        "-q",
+        "--set",
+        "method.budget=300000",
+    ];
+    let child = rone(&long, p, &[]);
+    while rows(&p.join("run")) < 10 {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    for args in [
+        &["run", "--resume", "run", "-q"][..],
+        &["run", exp, "--out", "run", "--force", "-q"],
+    ] {
+        let (status, stderr) = finish(rone(args, p, &[]));
+        let pid = format!("in use by process {} (rone)", child.id());
+        assert!(
+            !status.success() && stderr.contains(&pid),
+            "{args:?}: {stderr}"
+        );
+    }
+    succeeds(child);
+    assert!(p.join("run/summary.json").is_file());
+}
+
+#[test]
+fn a_second_signal_during_a_checkpoint_write_ends_the_process_when_the_write_is_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let exp = experiment(p, "xnes");
+    succeeds(rone(&["run", exp, "--out", "reference", "-q"], p, &[]));
+    // The first checkpoint write, which the first signal asks for, waits 3 s after its
+    // bytes are written, long enough for the second signal to arrive in the middle.
+    let child = rone(
+        &[
+            "run",
+            exp,
+            "--out",
+            "run",
+            "-q",
+            "--set",
+            "run.checkpoint_every=0",
+        ],
+        p,
+        &[("RONE_TEST_CRASH", "checkpoint.cbor:1:pause-written")],
+    );
+    let run = p.join("run");
+    while rows(&run) < 10 {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: kill(2) with the pid of a child not yet waited for.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !run.join("checkpoint.cbor.tmp").exists() && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(
+        run.join("checkpoint.cbor.tmp").exists(),
+        "no checkpoint write began"
+    );
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+    let (status, stderr) = finish(child);
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(
+        run.join("checkpoint.cbor").is_file(),
+        "the checkpoint was not finished"
+    );
+    assert!(
+        !run.join("checkpoint.cbor.tmp").exists(),
+        "a temporary was left"
+    );
+    succeeds(rone(&["run", "--resume", "run", "-q"], p, &[]));
+    assert_same_results(&p.join("reference"), &run);
+}
+
+#[test]
+fn a_signal_in_the_final_test_says_the_run_ends_with_its_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let exp = experiment(p, "xnes");
+    succeeds(rone(&["run", exp, "--out", "reference", "-q"], p, &[]));
+    let generations = rows(&p.join("reference"));
+    // A final test of 300,000 episodes: seconds, in which the signal arrives.
+    let child = rone(
+        &[
+            "run",
+            exp,
+            "--out",
+            "run",
+            "-q",
+            "--set",
+            "method.test_episodes=300000",
+        ],
+        p,
+        &[],
+    );
+    let run = p.join("run");
+    while rows(&run) < generations {
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    assert!(
+        !run.join("summary.json").exists(),
+        "the test ended too soon"
+    );
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: kill(2) with the pid of a child not yet waited for.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGTERM) }, 0);
+    let (status, stderr) = finish(child);
+    assert!(status.success(), "{stderr}");
+    assert!(
+        stderr.contains("the budget is spent: the run ends when its final test does"),
+        "{stderr}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["test"]["episodes"], 300_000);
+    assert!(!run.join("checkpoint.cbor").exists());
 }

@@ -7,7 +7,7 @@ use crate::cluster::{MpiError, Peer, Voice, enlist, next_task};
 use crate::transport::{POLL, Transport};
 use crate::wire::{Order, Report, decode, encode};
 use rone::config::Experiment;
-use rone::sweep::{PendingRun, Shard, Sweep, SweepError, SweepReport, run_in};
+use rone::sweep::{Shard, Sweep, SweepError, SweepReport, run_in};
 use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -37,28 +37,31 @@ pub enum SweepRanksError {
 
 /// Runs every run of `sweep` not finished in `out` over the ranks of `transport` (this
 /// being rank 0), `jobs` at a time on each; skips, resumes and reports as
-/// [`Sweep::run`] does. `stop` (set by signals) starts no new run; a rank owing runs that
-/// says nothing for `silence` ends the sweep. The other ranks then wait for
+/// [`Sweep::run`] does (with `redo_foreign`, a run folder of another experiment is moved
+/// aside). `stop` (set by signals) starts no new run; a rank owing runs that says
+/// nothing for `silence` ends the sweep. The other ranks then wait for
 /// [`quit_all`](crate::quit_all).
 pub fn sweep(
     transport: &dyn Transport,
     sweep: &Sweep,
     out: &Path,
     jobs: usize,
+    redo_foreign: bool,
     stop: Option<&AtomicBool>,
     silence: Duration,
 ) -> Result<SweepReport, SweepRanksError> {
     let jobs = jobs.max(1);
     sweep.prepare(out)?;
-    let pending = sweep.pending(out, Shard::WHOLE)?;
+    let pending = sweep.pending(out, Shard::WHOLE, redo_foreign)?;
     let order = Order::Sweep {
         out: out.to_path_buf(),
         jobs,
     };
     let peers = enlist(transport, &order, silence)?;
     let runs = &pending.runs;
+    let mut report = pending.report.clone();
     let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
-    let (to_local, local_queue) = channel::<PendingRun>();
+    let (to_local, local_queue) = channel::<usize>();
     let local_queue = Mutex::new(local_queue);
     let (local_done, local_results) = channel();
     let mut outcome = Outcome::default();
@@ -66,9 +69,9 @@ pub fn sweep(
         for _ in 0..jobs {
             let (local_queue, local_done) = (&local_queue, local_done.clone());
             scope.spawn(move || {
-                while let Some(run) = next_task(local_queue) {
-                    let result = sweep.run_one(out, &run, stop);
-                    if local_done.send((run.index, result)).is_err() {
+                while let Some(index) = next_task(local_queue) {
+                    let result = sweep.run_one(out, index, stop);
+                    if local_done.send((index, result)).is_err() {
                         break;
                     }
                 }
@@ -79,13 +82,12 @@ pub fn sweep(
         let mut local_owed = 0;
         let mut owed = vec![0usize; peers.len()];
         let mut heard = vec![Instant::now(); peers.len()];
-        let hand_out = |peer: &Peer, run: &PendingRun| {
-            let (sweep_run, experiment) = &sweep.runs[run.index];
+        let hand_out = |peer: &Peer, index: usize| {
+            let (sweep_run, experiment) = &sweep.runs[index];
             let order = Order::SweepRun {
-                index: run.index,
+                index,
                 name: sweep_run.name.clone(),
                 experiment: experiment.to_toml(),
-                resume: run.resume,
             };
             transport.send(peer.rank, &encode(&order));
         };
@@ -101,7 +103,7 @@ pub fn sweep(
                 }
                 for (peer, owed) in peers.iter().zip(&mut owed) {
                     while *owed < peer.threads && next < runs.len() {
-                        hand_out(peer, &runs[next]);
+                        hand_out(peer, runs[next]);
                         *owed += 1;
                         next += 1;
                     }
@@ -120,8 +122,12 @@ pub fn sweep(
                         index,
                         error,
                         stopped,
+                        outcome: done,
                     }) => {
                         owed[peer] = owed[peer].saturating_sub(1);
+                        if let Some(done) = done {
+                            report.count(done);
+                        }
                         if stopped {
                             outcome.record(index, SweepError::Stopped(out.to_path_buf()).into());
                         } else if let Some(why) = error {
@@ -141,8 +147,9 @@ pub fn sweep(
             match local_results.recv_timeout(POLL * 100) {
                 Ok((index, result)) => {
                     local_owed -= 1;
-                    if let Err(e) = result {
-                        outcome.record(index, e.into());
+                    match result {
+                        Ok(o) => report.count(o),
+                        Err(e) => outcome.record(index, e.into()),
                     }
                 }
                 Err(RecvTimeoutError::Timeout) => {}
@@ -167,7 +174,7 @@ pub fn sweep(
     if outcome.stopped || stopped() {
         return Err(SweepError::Stopped(out.to_path_buf()).into());
     }
-    Ok(pending.report)
+    Ok(report)
 }
 
 /// How the runs handed out ended: the error of the earliest run that failed, and
@@ -203,20 +210,20 @@ pub(crate) fn serve_sweep(
 ) -> Result<(), MpiError> {
     let jobs = jobs.max(1);
     transport.send(0, &encode(&Report::Ready { threads: jobs }));
-    let (to_threads, queue) = channel::<(usize, String, String, bool)>();
+    let (to_threads, queue) = channel::<(usize, String, String)>();
     let queue = Mutex::new(queue);
     let (ran, results) = channel();
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             let (queue, ran) = (&queue, ran.clone());
             scope.spawn(move || {
-                while let Some((index, name, experiment, resume)) = next_task(queue) {
+                while let Some((index, name, experiment)) = next_task(queue) {
                     let result = Experiment::load(&experiment, &name, &[])
                         .map_err(|e| SweepError::Run {
                             name: name.clone(),
                             source: e.into(),
                         })
-                        .and_then(|experiment| run_in(out, &name, &experiment, resume, stop));
+                        .and_then(|experiment| run_in(out, &name, &experiment, stop));
                     if ran.send((index, result)).is_err() {
                         break;
                     }
@@ -233,10 +240,9 @@ pub(crate) fn serve_sweep(
                         index,
                         name,
                         experiment,
-                        resume,
                     }) => {
                         to_threads
-                            .send((index, name, experiment, resume))
+                            .send((index, name, experiment))
                             .expect("the threads wait for runs");
                         busy += 1;
                     }
@@ -255,6 +261,7 @@ pub(crate) fn serve_sweep(
                     let report = Report::RunDone {
                         index,
                         stopped: matches!(result, Err(SweepError::Stopped(_))),
+                        outcome: result.as_ref().ok().copied(),
                         error: result.err().map(|e| e.to_string()),
                     };
                     voice.say(&report);

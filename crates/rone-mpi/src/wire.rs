@@ -1,6 +1,7 @@
 //! The messages of the protocol, as CBOR (ciborium): floats keep their bits.
 
 use rone::search::Genotype;
+use rone::sweep::RunOutcome;
 use rone::variation::Conditions;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -50,8 +51,6 @@ pub enum Order {
         name: String,
         /// Its experiment's TOML.
         experiment: String,
-        /// Whether it continues its folder.
-        resume: bool,
     },
     /// End: no more work.
     Quit,
@@ -96,6 +95,8 @@ pub enum Report {
         error: Option<String>,
         /// Whether it stopped on a signal, with a checkpoint.
         stopped: bool,
+        /// How it went, if it did not fail.
+        outcome: Option<RunOutcome>,
     },
     /// Still working: sent every [`HEARTBEAT`] while a rank has work, so that rank 0
     /// tells a rank that is busy from one that is gone.

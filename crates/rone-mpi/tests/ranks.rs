@@ -5,6 +5,7 @@
 
 use rone::config::Experiment;
 use rone::run::{Control, RunError, run_using, run_with};
+use rone::run_folder::RunFolder;
 use rone::sweep::Sweep;
 use rone_mpi::transport::Local;
 use rone_mpi::{Cluster, Transport, quit_all, serve};
@@ -38,10 +39,11 @@ fn run_over(
         let cluster =
             Cluster::start(&transports[0], experiment, None, Duration::from_secs(2)).unwrap();
         let problem = experiment.file.problem.build();
+        let folder = RunFolder::for_run(dir, control.resume).unwrap();
         let result = run_using(
             experiment,
             problem.as_ref(),
-            dir,
+            &folder,
             &mut (),
             control,
             &cluster,
@@ -78,7 +80,7 @@ fn runs_over_one_two_and_three_ranks_give_the_bits_of_one_thread() {
         run_with(
             &e,
             e.file.problem.build().as_ref(),
-            reference.path(),
+            &RunFolder::empty(reference.path()).unwrap(),
             &mut (),
             Control::default(),
         )
@@ -146,7 +148,7 @@ fn a_silent_rank_ends_the_run_with_a_checkpoint_that_resumes_to_the_same_bits() 
     run_with(
         &e,
         problem.as_ref(),
-        reference.path(),
+        &RunFolder::empty(reference.path()).unwrap(),
         &mut (),
         Control::default(),
     )
@@ -180,7 +182,8 @@ fn a_silent_rank_ends_the_run_with_a_checkpoint_that_resumes_to_the_same_bits() 
         resume: true,
         stop: None,
     };
-    run_with(&e, problem.as_ref(), dir.path(), &mut (), resume).unwrap();
+    let folder = RunFolder::open(dir.path()).unwrap();
+    run_with(&e, problem.as_ref(), &folder, &mut (), resume).unwrap();
     assert_eq!(outputs(dir.path()), outputs(reference.path()));
 }
 
@@ -212,6 +215,7 @@ seed = 5
                 &sweep,
                 spread.path(),
                 jobs,
+                false,
                 None,
                 Duration::from_secs(30),
             );

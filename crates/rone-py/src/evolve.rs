@@ -20,11 +20,10 @@ use rone::body::ControllerBody;
 use rone::checkpoint::fingerprint;
 use rone::config::{Experiment, ProblemConfig};
 use rone::eval::{Episodes, EvaluationError, Returns, block_size};
-use rone::files::{CONFIG_LIMIT, read_text, run_folder_files};
+use rone::files::{CONFIG_LIMIT, read_text};
 use rone::problems::{EpisodeError, Problem};
-use rone::run::{
-    Control, GenerationRecord, Observer, RunError, create_run_folder, is_finished, run_using,
-};
+use rone::run::{Control, GenerationRecord, Observer, RunError, run_using};
+use rone::run_folder::{FolderError, RunFolder, is_finished};
 use rone::schedule::Budget;
 use rone::search::{Encoding, Genotype};
 use rone::variation::Conditions;
@@ -161,27 +160,26 @@ fn experiment(sections: &Bound<'_, PyDict>) -> PyResult<Experiment> {
     Ok(experiment)
 }
 
-/// What `resume=True` finds in a run folder.
+/// What `resume=True` finds in a run folder (locked, if there is a run to do).
 enum Found {
     /// No run: the folder is made, the run starts.
-    Nothing,
-    /// An unfinished run, to continue from its checkpoint.
-    Unfinished,
+    Nothing(RunFolder),
+    /// An unfinished run, to continue from its checkpoint (or from its start).
+    Unfinished(RunFolder),
     /// This experiment's finished run: nothing left to do.
     Finished,
 }
 
-/// What is in `out` to resume: a folder with a `config.toml` must hold only a run's
-/// files and, if finished, be this experiment's run; a folder without one is made.
+/// What is in `out` to resume, locked: a folder must hold only a run's files and, if
+/// finished, be this experiment's run; a folder that is not there is made.
 fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Found> {
+    let (folder, existed) = RunFolder::open_or_create(out).map_err(|e| folder_error(e, out))?;
     let config = out.join("config.toml");
-    if !config.is_file() {
-        create_run_folder(out, false).map_err(|e| run_error(e, out))?;
-        return Ok(Found::Nothing);
+    if !existed || !config.is_file() {
+        return Ok(Found::Nothing(folder));
     }
-    run_folder_files(out).map_err(|e| PyValueError::new_err(e.to_string()))?;
     if !is_finished(out) {
-        return Ok(Found::Unfinished);
+        return Ok(Found::Unfinished(folder));
     }
     let text = read_text(&config, "a run's config.toml", CONFIG_LIMIT)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -197,20 +195,29 @@ fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Found> {
     Ok(Found::Finished)
 }
 
-/// A library error as the Python exception it is.
-fn run_error(error: RunError, out: &Path) -> PyErr {
+/// A run folder's error as the Python exception it is.
+fn folder_error(error: FolderError, out: &Path) -> PyErr {
     match error {
-        RunError::Exists(_) => PyValueError::new_err(format!(
+        FolderError::Exists(_) => PyValueError::new_err(format!(
             "{}: the run folder already exists (choose another out, resume=True to \
              continue it, or force=True to replace it)",
             out.display()
         )),
-        RunError::Io { .. } | RunError::Read(_) => PyOSError::new_err(error.to_string()),
-        RunError::Config(_)
-        | RunError::Folder(_)
-        | RunError::Checkpoint(_)
-        | RunError::Records { .. }
-        | RunError::NotRunFolder(_) => PyValueError::new_err(error.to_string()),
+        FolderError::Io { .. } | FolderError::Write(_) => PyOSError::new_err(error.to_string()),
+        other => PyValueError::new_err(other.to_string()),
+    }
+}
+
+/// A library error as the Python exception it is.
+fn run_error(error: RunError, out: &Path) -> PyErr {
+    match error {
+        RunError::Folder(e) => folder_error(e, out),
+        RunError::Io { .. } | RunError::Read(_) | RunError::Write(_) => {
+            PyOSError::new_err(error.to_string())
+        }
+        RunError::Config(_) | RunError::Checkpoint(_) | RunError::Records { .. } => {
+            PyValueError::new_err(error.to_string())
+        }
         other => PyRuntimeError::new_err(other.to_string()),
     }
 }
@@ -258,15 +265,15 @@ pub fn run_external(
     let experiment = experiment(sections)?;
     // The workers start (and make their environments) before the folder is touched.
     pool.call_method0(py, "start")?;
-    let resuming = if resume && !force {
+    let (folder, resuming) = if resume && !force {
         match resume_folder(&out, &experiment)? {
-            Found::Nothing => false,
-            Found::Unfinished => true,
+            Found::Nothing(folder) => (folder, false),
+            Found::Unfinished(folder) => (folder, true),
             Found::Finished => return Ok(()),
         }
     } else {
-        create_run_folder(&out, force).map_err(|e| run_error(e, &out))?;
-        false
+        let (folder, _) = RunFolder::create(&out, force, &[]).map_err(|e| folder_error(e, &out))?;
+        (folder, false)
     };
     let problem = experiment.file.problem.build();
     let stopping = Stopping::default();
@@ -289,7 +296,7 @@ pub fn run_external(
         run_using(
             &experiment,
             problem.as_ref(),
-            &out,
+            &folder,
             &mut observer,
             control,
             &episodes,

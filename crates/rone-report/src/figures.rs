@@ -2,6 +2,11 @@
 //! resvg with the embedded DejaVu Sans, so that their text renders the same on every
 //! machine (plotters' own text rendering would need the system's fonts).
 //!
+//! Every figure is written as `NAME.svg` and `NAME.png` by [`write_figure`], each with
+//! rone's mark (a comment before the SVG's root, a PNG `tEXt` chunk `Software: rone`
+//! after its header), so that rone replaces its own figures and never a file of the
+//! same name that it did not draw.
+//!
 //! Box plots follow the paper's convention (Tukey): the box spans the quartiles, the
 //! line inside is the median, the whiskers reach the most extreme values within 1.5 IQR
 //! of the box, and the values beyond are drawn as points.
@@ -9,6 +14,8 @@
 use plotters::prelude::*;
 use resvg::{tiny_skia, usvg};
 use rone::aggregation::Aggregation;
+use rone::files::{FileKind, WriteError, write_atomically};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 /// DejaVu Sans (its licence is in `fonts/DejaVuSans-LICENSE.txt`).
@@ -26,6 +33,83 @@ pub enum FigureError {
     /// A group has no values to draw.
     #[error("group {0:?} has no values")]
     Empty(String),
+    /// The figure's file could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+/// The first line of an SVG figure rone drew.
+const SVG_MARK: &str = "<!-- Drawn by rone. -->\n";
+
+/// An SVG figure rone drew.
+pub const SVG_KIND: FileKind = FileKind::starting_with("an SVG figure drawn by rone", SVG_MARK);
+
+/// A PNG figure rone drew.
+pub const PNG_KIND: FileKind = FileKind::recognised_by("a PNG figure drawn by rone", is_rones_png);
+
+/// The `tEXt` chunk's data that marks a PNG as rone's.
+const PNG_MARK: &[u8] = b"Software\0rone";
+
+/// Where a PNG's first chunk after its header starts: the signature (8 bytes) and the
+/// `IHDR` chunk (4 + 4 + 13 + 4 bytes).
+const AFTER_HEADER: usize = 33;
+
+/// Whether a PNG starting with `head` carries rone's `tEXt` chunk right after its
+/// header.
+fn is_rones_png(head: &[u8]) -> bool {
+    head.starts_with(b"\x89PNG\r\n\x1a\n")
+        && head.get(12..16) == Some(b"IHDR")
+        && head.get(AFTER_HEADER + 4..AFTER_HEADER + 8) == Some(b"tEXt")
+        && head
+            .get(AFTER_HEADER + 8..)
+            .is_some_and(|rest| rest.starts_with(PNG_MARK))
+}
+
+/// The CRC-32 of PNG chunks (ISO 3309, as the PNG specification defines it).
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &byte in bytes {
+        crc ^= u32::from(byte);
+        for _ in 0..8 {
+            crc = if crc & 1 == 1 {
+                0xEDB8_8320 ^ (crc >> 1)
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// `png` with rone's `tEXt` chunk inserted after its header.
+fn mark_png(png: &[u8]) -> Vec<u8> {
+    let mut chunk = Vec::with_capacity(12 + PNG_MARK.len());
+    chunk.extend_from_slice(&(PNG_MARK.len() as u32).to_be_bytes());
+    chunk.extend_from_slice(b"tEXt");
+    chunk.extend_from_slice(PNG_MARK);
+    let crc = crc32(&chunk[4..]);
+    chunk.extend_from_slice(&crc.to_be_bytes());
+    let mut marked = Vec::with_capacity(png.len() + chunk.len());
+    marked.extend_from_slice(&png[..AFTER_HEADER]);
+    marked.extend_from_slice(&chunk);
+    marked.extend_from_slice(&png[AFTER_HEADER..]);
+    marked
+}
+
+/// Writes the figure `svg` into `dir` as `NAME.svg` and `NAME.png` (rasterised by
+/// [`png`]), each marked as rone's; a file of either name that rone did not draw is
+/// refused. Returns the paths of the SVG and the PNG.
+pub fn write_figure(dir: &Path, name: &str, svg: &str) -> Result<(PathBuf, PathBuf), FigureError> {
+    let (svg_path, png_path) = (
+        dir.join(format!("{name}.svg")),
+        dir.join(format!("{name}.png")),
+    );
+    rone::files::check_writable(&svg_path, &SVG_KIND)?;
+    rone::files::check_writable(&png_path, &PNG_KIND)?;
+    let png = mark_png(&png(svg)?);
+    write_atomically(&png_path, &png, &PNG_KIND)?;
+    write_atomically(&svg_path, format!("{SVG_MARK}{svg}").as_bytes(), &SVG_KIND)?;
+    Ok((svg_path, png_path))
 }
 
 pub(crate) fn draw_error<E: std::fmt::Display>(e: E) -> FigureError {
@@ -391,6 +475,47 @@ pub fn png(svg: &str) -> Result<Vec<u8>, FigureError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_figure_carries_rones_mark_and_stays_a_valid_png_and_svg() {
+        assert_eq!(crc32(b"IEND"), 0xAE42_6082);
+        let dir = tempfile::tempdir().unwrap();
+        let svg = grouped_bars(
+            &[("a".into(), vec![0.5, 0.5])],
+            &["1".into(), "2".into()],
+            "t",
+            ("x", "y"),
+            (300, 200),
+        )
+        .unwrap();
+        let (svg_path, png_path) = write_figure(dir.path(), "f", &svg).unwrap();
+        let png_bytes = std::fs::read(&png_path).unwrap();
+        assert!(is_rones_png(&png_bytes));
+        // Every chunk's CRC holds, and it still decodes.
+        let mut at = 8;
+        while at < png_bytes.len() {
+            let length = u32::from_be_bytes(png_bytes[at..at + 4].try_into().unwrap()) as usize;
+            let crc = u32::from_be_bytes(
+                png_bytes[at + 8 + length..at + 12 + length]
+                    .try_into()
+                    .unwrap(),
+            );
+            assert_eq!(crc32(&png_bytes[at + 4..at + 8 + length]), crc);
+            at += 12 + length;
+        }
+        // It decodes to the very pixels of the figure without the mark.
+        let decoded = tiny_skia::Pixmap::decode_png(&png_bytes).unwrap();
+        let unmarked = tiny_skia::Pixmap::decode_png(&png(&svg).unwrap()).unwrap();
+        assert_eq!(decoded, unmarked);
+        let written = std::fs::read_to_string(&svg_path).unwrap();
+        assert!(written.starts_with(SVG_MARK));
+        assert!(usvg::Tree::from_str(&written, &usvg::Options::default()).is_ok());
+        // Drawn again: replaced. A file of the user's of that name: refused, kept.
+        write_figure(dir.path(), "f", &svg).unwrap();
+        std::fs::write(&png_path, "my picture").unwrap();
+        assert!(write_figure(dir.path(), "f", &svg).is_err());
+        assert_eq!(std::fs::read(&png_path).unwrap(), b"my picture");
+    }
 
     #[test]
     fn a_band_plot_draws_every_curve_with_its_legend() {

@@ -10,12 +10,19 @@
 
 use rone::config::ProblemConfig;
 use rone::controller::{ControllerError, ControllerFile};
+use rone::files::{FileKind, WriteError, same_file, write_atomically};
 use rone::problems::double_pole::DoublePole;
 use rone::problems::swarm::SwarmForaging;
 use std::path::{Path, PathBuf};
 
 /// The page, with `__REPLAY__` where the data goes.
 const TEMPLATE: &str = include_str!("replay.html");
+
+/// A replay page rone wrote: it starts as the template does.
+const PAGE_KIND: FileKind = FileKind::starting_with(
+    "a replay page",
+    "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>rone replay</title>",
+);
 
 /// The page of `replay` (a problem's replay JSON) headed `title`.
 pub fn html(replay: &serde_json::Value, title: &str) -> String {
@@ -40,20 +47,23 @@ pub enum ReplayError {
     /// The controller's environment is outside rone (`rone.evolve`'s).
     #[error("{}: its environment is outside rone (problem.name = \"external\"); replay it where it runs, in Python", .0.display())]
     External(PathBuf),
+    /// The page would be written over the controller it replays.
+    #[error("{}: is the controller file being replayed; give --out another name", .0.display())]
+    OwnInput(PathBuf),
     /// The page could not be written.
-    #[error("{}: cannot write: {source}", path.display())]
-    Write {
-        /// The page.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Write(#[from] WriteError),
 }
 
 /// Writes to `out` the page of one episode of the controller at `path` (of the swarm or
 /// the double pole): the first of the conditions `rone eval --seed seed` uses. Returns
-/// the number of frames.
+/// the number of frames. `out` may replace only a replay page rone wrote (never the
+/// controller, a link, or another file).
 pub fn write_page(path: &Path, seed: u64, out: &Path) -> Result<usize, ReplayError> {
+    if same_file(path, out) {
+        return Err(ReplayError::OwnInput(out.to_path_buf()));
+    }
+    rone::files::check_writable(out, &PAGE_KIND)?;
     let (file, config) = ControllerFile::read(path)?;
     let encoding = file.body.encoding();
     let genotype = file.body.genotype();
@@ -72,10 +82,7 @@ pub fn write_page(path: &Path, seed: u64, out: &Path) -> Result<usize, ReplayErr
         replay["kind"].as_str().unwrap_or_default(),
         replay["score"]
     );
-    std::fs::write(out, html(&replay, &title)).map_err(|source| ReplayError::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    write_atomically(out, html(&replay, &title).as_bytes(), &PAGE_KIND)?;
     Ok(replay["frames"].as_array().map_or(0, Vec::len))
 }
 

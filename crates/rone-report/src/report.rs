@@ -20,12 +20,16 @@
 //! the seed the manifest gives it; every other run is listed as missing, never mixed
 //! into the statistics.
 
-use crate::figures::{BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, png};
+use crate::figures::{
+    BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, write_figure,
+};
 use crate::reproduce::{PaperEntry, PaperTable, Study, TABLE3_INFERNO, Table3};
 use crate::stats::{CellSummary, Comparison, StatsError, pairwise};
-use rone::files::{RESULT_LIMIT, ReadError, read_text};
+use rone::files::{
+    FileKind, RESULT_LIMIT, ReadError, WriteError, check_writable, read_text, write_atomically,
+};
 use rone::run::GenerationRecord;
-use rone::sweep::{Manifest, SweepError};
+use rone::sweep::{Manifest, SweepError, lock_sweep_folder};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -312,14 +316,20 @@ pub enum ReportError {
         message: String,
     },
     /// A report file could not be written.
-    #[error("{path}: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Write(#[from] WriteError),
 }
+
+/// The first words of every `report.md`.
+const MARKDOWN_MARK: &str =
+    "# Sweep report\n\nBest performance (each run's best post-evaluated score)";
+
+/// A `report.md` rone wrote.
+const MARKDOWN_KIND: FileKind = FileKind::starting_with("a sweep report", MARKDOWN_MARK);
+
+/// A `report.json` rone wrote.
+const JSON_KIND: FileKind =
+    FileKind::starting_with("a sweep report", "{\n  \"format\": \"rone-report/");
 
 /// What a finished run's summary says.
 struct Finished {
@@ -514,10 +524,10 @@ impl Report {
 
     /// `report.md`.
     pub fn markdown(&self) -> String {
-        let mut md = String::from("# Sweep report\n\n");
+        let mut md = String::from(MARKDOWN_MARK);
         md.push_str(
-            "Best performance (each run's best post-evaluated score) and test score (the \
-             chosen controller on fresh conditions), over the finished runs of each cell.\n\n",
+            " and test score (the chosen controller on fresh conditions), over the finished \
+             runs of each cell.\n\n",
         );
         md.push_str("| cell | settings | runs | performance mean | median | IQR | test mean | median | IQR |\n");
         md.push_str("|---|---|---|---|---|---|---|---|---|\n");
@@ -670,19 +680,21 @@ impl Report {
         md
     }
 
-    /// Writes `report.md`, `report.json` and the figures into `dir`.
+    /// Writes `report.md`, `report.json` and the figures into `dir`, under the sweep
+    /// folder's lock; each replaces only a file of its name that rone wrote (a
+    /// `report.md` of the user's, or a link of that name, is refused and left as it is).
     pub fn write(&self, dir: &Path) -> Result<(), ReportError> {
-        let write = |name: &str, bytes: &[u8]| {
-            let path = dir.join(name);
-            std::fs::write(&path, bytes).map_err(|source| ReportError::Write { path, source })
-        };
-        write("report.md", self.markdown().as_bytes())?;
+        let _lock = lock_sweep_folder(dir)?;
+        let markdown = self.markdown();
         let json = serde_json::to_string_pretty(self).expect("a report serialises");
-        write("report.json", json.as_bytes())?;
-        // A figure as `<name>.svg` and `<name>.png`.
+        // Every file is checked before the first is written.
+        check_writable(&dir.join("report.md"), &MARKDOWN_KIND)?;
+        check_writable(&dir.join("report.json"), &JSON_KIND)?;
+        write_atomically(&dir.join("report.md"), markdown.as_bytes(), &MARKDOWN_KIND)?;
+        write_atomically(&dir.join("report.json"), json.as_bytes(), &JSON_KIND)?;
         let figure = |name: &str, svg: String| -> Result<(), ReportError> {
-            write(&format!("{name}.png"), &png(&svg)?)?;
-            write(&format!("{name}.svg"), svg.as_bytes())
+            write_figure(dir, name, &svg)?;
+            Ok(())
         };
         if !self.performances.is_empty() {
             let boxes: usize = self.performances.iter().map(|(_, b)| b.len()).sum();

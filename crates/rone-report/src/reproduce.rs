@@ -29,10 +29,13 @@ use crate::report::{Report, ReportError};
 use rone::config::ProblemConfig;
 use rone::controller::{ControllerError, ControllerFile};
 use rone::eval::{Evaluator, threads_or_cores};
-use rone::files::{RESULT_LIMIT, read_text};
+use rone::files::{
+    CONFIG_LIMIT, FileKind, RESULT_LIMIT, WriteError, check_writable, create_folder, read_text,
+    write_atomically,
+};
 use rone::problems::EpisodeError;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, Gears};
-use rone::sweep::{Manifest, Sweep, SweepError, SweepReport};
+use rone::sweep::{Manifest, Sweep, SweepError, SweepOptions, SweepReport, lock_sweep_folder};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -477,14 +480,17 @@ pub enum ReproduceError {
     /// An option is outside what is allowed.
     #[error("{0}")]
     Invalid(String),
-    /// A file or folder could not be written.
-    #[error("{}: cannot write: {source}", path.display())]
-    Write {
-        /// The file or folder.
+    /// A folder could not be made.
+    #[error("{}: cannot make the folder: {source}", path.display())]
+    Folder {
+        /// The folder.
         path: PathBuf,
         /// The cause.
         source: std::io::Error,
     },
+    /// A file could not be written, or is not rone's to replace.
+    #[error(transparent)]
+    Write(#[from] WriteError),
     /// The folder holds a file of the name the study writes, with other contents.
     #[error(
         "{}: exists and is not the study's base experiment; choose another --out",
@@ -505,9 +511,27 @@ pub enum ReproduceError {
     Report(#[from] ReportError),
 }
 
+/// A study's sweep file, as [`Study::sweep`] writes it.
+const SWEEP_FILE_KIND: FileKind =
+    FileKind::starting_with("a study's sweep file", "# rone reproduce ");
+
+/// A study's base experiment, written once (never replaced).
+const BASE_KIND: FileKind = FileKind::created_once("a study's base experiment");
+
+/// A `study.json`: it reads as a study's description.
+const STUDY_KIND: FileKind = FileKind::recognised_by("a study description", |head| {
+    serde_json::from_slice::<serde_json::Value>(head)
+        .is_ok_and(|v| v.get("study").is_some() && v.get("scale").is_some())
+});
+
+/// A `table3.json`: it reads as a [`Table3`].
+const TABLE3_KIND: FileKind = FileKind::recognised_by("a Table 3", |head| {
+    serde_json::from_slice::<Table3>(head).is_ok()
+});
+
 /// Reproduces a study (`rone reproduce`): writes its sweep (and base experiment) and
 /// `study.json` into the folder, runs the sweep (skipping finished runs; `stop` stops it
-/// as [`Sweep::run_with`] does), measures Table 3 for the car study
+/// as [`Sweep::run_shard`] does), measures Table 3 for the car study
 /// (`table3.json`, see [`table3`]), and writes the report.
 pub fn reproduce(
     options: &Reproduction,
@@ -529,50 +553,66 @@ pub fn reproduce(
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("studies").join(format!("{}-scale{scale}", study.name())));
-    let write = |path: &Path, bytes: &[u8]| {
-        std::fs::write(path, bytes).map_err(|source| ReproduceError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
-    };
+    let jobs =
+        threads_or_cores(jobs).map_err(|e| ReproduceError::Invalid(format!("--jobs: {e}")))?;
     let text = study.sweep(scale, replications);
     let sweep_path = out.join("sweep.toml");
-    if let Some((name, base)) = study.base_experiment() {
-        std::fs::create_dir_all(&out).map_err(|source| ReproduceError::Write {
-            path: out.clone(),
-            source,
-        })?;
-        let path = out.join(name);
+    let study_path = out.join("study.json");
+    // Every file the study writes is checked before the first is written.
+    check_writable(&sweep_path, &SWEEP_FILE_KIND)?;
+    check_writable(&study_path, &STUDY_KIND)?;
+    let base = study
+        .base_experiment()
+        .map(|(name, base)| (out.join(name), base));
+    if let Some((path, base)) = &base {
         // A file of that name that rone did not write (it would hold the same text) is
         // never overwritten.
-        match std::fs::read(&path) {
-            Ok(existing) if existing != base.as_bytes() => {
-                return Err(ReproduceError::NotOurs(path));
-            }
+        match read_text(path, "an experiment file", CONFIG_LIMIT) {
+            Ok(existing) if existing != *base => return Err(ReproduceError::NotOurs(path.clone())),
             Ok(_) => {}
-            Err(_) => write(&path, base.as_bytes())?,
+            Err(_) => check_writable(path, &BASE_KIND)?,
         }
+    }
+    create_folder(&out).map_err(|source| ReproduceError::Folder {
+        path: out.clone(),
+        source,
+    })?;
+    if let Some((path, base)) = &base
+        && std::fs::symlink_metadata(path).is_err()
+    {
+        write_atomically(path, base.as_bytes(), &BASE_KIND)?;
     }
     let sweep = Sweep::load(&text, &sweep_path)?;
     sweep.prepare(&out)?;
-    write(&sweep_path, text.as_bytes())?;
     let description = serde_json::json!({
         "study": study, "scale": scale, "replications": replications
     });
-    write(
-        &out.join("study.json"),
-        serde_json::to_string_pretty(&description)
-            .expect("a study serialises")
-            .as_bytes(),
-    )?;
-    let done = sweep.run_with(&out, threads_or_cores(jobs), stop)?;
+    {
+        let _lock = lock_sweep_folder(&out)?;
+        write_atomically(&sweep_path, text.as_bytes(), &SWEEP_FILE_KIND)?;
+        write_atomically(
+            &study_path,
+            serde_json::to_string_pretty(&description)
+                .expect("a study serialises")
+                .as_bytes(),
+            &STUDY_KIND,
+        )?;
+    }
+    let running = SweepOptions {
+        jobs,
+        stop,
+        ..SweepOptions::default()
+    };
+    let done = sweep.run_shard(&out, &running)?;
     if study == Study::Car {
-        let table3 = table3(&out, threads_or_cores(jobs))?;
-        write(
+        let table3 = table3(&out, jobs)?;
+        let _lock = lock_sweep_folder(&out)?;
+        write_atomically(
             &out.join("table3.json"),
             serde_json::to_string_pretty(&table3)
                 .expect("a table serialises")
                 .as_bytes(),
+            &TABLE3_KIND,
         )?;
     }
     let report = Report::of(&out, options.compare.as_deref())?;

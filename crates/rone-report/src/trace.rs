@@ -2,11 +2,14 @@
 //! the car's trajectory coloured by its speed, from the trace the rone module writes
 //! (its format is in the `rone-torcs` crate's documentation).
 
-use crate::figures::{FAMILY, FigureError, draw_error, png};
+use crate::figures::{FAMILY, FigureError, PNG_KIND, SVG_KIND, draw_error, write_figure};
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
 use rone::config::ProblemConfig;
 use rone::controller::{ControllerError, ControllerFile};
+use rone::files::{
+    FileKind, TABLE_LIMIT, WriteError, check_writable, create_folder, read_text, write_atomically,
+};
 use rone::problems::EpisodeError;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, Driver, EpisodeSpec};
 use std::path::{Path, PathBuf};
@@ -271,6 +274,9 @@ pub struct Lap {
     pub top_speed: f64,
 }
 
+/// A lap's trace, as the TORCS module writes it.
+const TRACE_KIND: FileKind = FileKind::starting_with("a lap's trace", "kind,a,b,c,d,e\n");
+
 /// Why a lap could not be drawn.
 #[derive(Debug, thiserror::Error)]
 pub enum LapError {
@@ -291,6 +297,9 @@ pub enum LapError {
         /// What is wrong.
         message: String,
     },
+    /// A file could not be written, or is not rone's to replace.
+    #[error(transparent)]
+    Write(#[from] WriteError),
     /// A file or folder could not be written or read.
     #[error("{}: {source}", path.display())]
     Io {
@@ -332,28 +341,39 @@ pub fn trace_lap(driver: LapDriver<'_>, start: f64, out: Option<&Path>) -> Resul
         let path = path.to_path_buf();
         move |source| LapError::Io { path, source }
     };
-    std::fs::create_dir_all(&out).map_err(io(&out))?;
-    let csv = std::path::absolute(out.join("lap.csv")).map_err(io(&out))?;
+    create_folder(&out).map_err(io(&out))?;
+    let (csv, svg_path, png_path) = (
+        out.join("lap.csv"),
+        out.join("lap.svg"),
+        out.join("lap.png"),
+    );
+    // Every file is checked before the race; the module writes the trace into a
+    // folder of its own, and rone copies it into place.
+    check_writable(&csv, &TRACE_KIND)?;
+    check_writable(&svg_path, &SVG_KIND)?;
+    check_writable(&png_path, &PNG_KIND)?;
+    let scratch = tempfile::tempdir().map_err(io(Path::new("a temporary folder")))?;
+    let raced = scratch.path().join("lap.csv");
     let record = problem.run(&EpisodeSpec {
-        trace: Some(csv.clone()),
+        trace: Some(raced.clone()),
         ..spec
     })?;
-    let trace =
-        Trace::parse(&std::fs::read_to_string(&csv).map_err(io(&csv))?).map_err(|message| {
-            LapError::Trace {
-                path: csv.clone(),
-                message,
-            }
-        })?;
+    let text = read_text(&raced, "a trace", TABLE_LIMIT).map_err(|e| LapError::Trace {
+        path: raced.clone(),
+        message: e.to_string(),
+    })?;
+    let trace = Trace::parse(&text).map_err(|message| LapError::Trace {
+        path: raced.clone(),
+        message,
+    })?;
+    write_atomically(&csv, text.as_bytes(), &TRACE_KIND)?;
     let who = match driver {
         LapDriver::Inferno => "Inferno",
         LapDriver::Controller(_) => "the controller",
     };
     let title = format!("One lap of {who} from {start} m on CG Speedway 1");
     let svg = lap_figure(&trace, trace.first_lap(record.track_length), &title, 1000)?;
-    let (svg_path, png_path) = (out.join("lap.svg"), out.join("lap.png"));
-    std::fs::write(&svg_path, &svg).map_err(io(&svg_path))?;
-    std::fs::write(&png_path, png(&svg)?).map_err(io(&png_path))?;
+    let (_, png_path) = write_figure(&out, "lap", &svg)?;
     Ok(Lap {
         who,
         png: png_path,

@@ -9,6 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rone::checkpoint::Checkpoint;
 use rone::config::{DEFAULT_EXPERIMENT, Experiment};
 use rone::run::{Control, GenerationRecord, Observer, run_with};
+use rone::run_folder::RunFolder;
 use rone::schedule::Budget;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -43,7 +44,7 @@ fn checkpoints(c: &mut Criterion) {
         run_with(
             &experiment,
             problem.as_ref(),
-            dir.path(),
+            &RunFolder::empty(dir.path()).unwrap(),
             &mut StopAt50(&stop),
             control,
         )

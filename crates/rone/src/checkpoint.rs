@@ -21,12 +21,14 @@
 //! match (damaged), one whose state does not fit the experiment, and one of another
 //! experiment, each with its own message.
 
-use crate::config::Experiment;
-use crate::files::{CHECKPOINT_LIMIT, ReadError, read_bytes, write_atomically};
+use crate::config::{Experiment, PostEvaluation};
+use crate::files::{
+    CHECKPOINT_LIMIT, FileKind, ReadError, TABLE_LIMIT, WriteError, read_bytes, read_head,
+    write_atomically,
+};
 use crate::search::{AnySearch, Encoding, Genotype};
 use crate::seed::{FNV1A_START, fnv1a_extend};
 use serde::{Deserialize, Serialize};
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// The format tag of this version, the file's first line.
@@ -34,6 +36,9 @@ pub const FORMAT: &str = "rone-checkpoint/1";
 
 /// The checkpoint's file name in a run folder.
 pub const FILE: &str = "checkpoint.cbor";
+
+/// A checkpoint file, of this format version or another: it starts with its format line.
+pub const CHECKPOINT_KIND: FileKind = FileKind::starting_with("a checkpoint", "rone-checkpoint/");
 
 /// The best controller so far.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,13 +99,8 @@ pub enum CheckpointError {
     #[error(transparent)]
     Read(#[from] ReadError),
     /// The file could not be written.
-    #[error("{path}: cannot write: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
-    },
+    #[error(transparent)]
+    Write(#[from] WriteError),
     /// The file is not a checkpoint.
     #[error("{0}: not a rone checkpoint (it does not start with the line {FORMAT})")]
     NotCheckpoint(PathBuf),
@@ -142,9 +142,9 @@ pub fn fingerprint(experiment: &Experiment) -> String {
     toml::to_string(&file).expect("an experiment always serialises")
 }
 
-/// The keys of two experiments' TOML that differ, as "key (a in the checkpoint, b
-/// here)", at most three.
-fn differences(checkpoint: &str, here: &str) -> String {
+/// The keys of two experiments' TOML that differ, as "key (a in THEIRS, b here)" (THEIRS
+/// being `theirs_name`, as "the checkpoint"), at most three.
+pub fn differences(theirs: &str, here: &str, theirs_name: &str) -> String {
     fn flatten(prefix: &str, table: &toml::Table, out: &mut Vec<(String, String)>) {
         for (key, value) in table {
             let key = format!("{prefix}{key}");
@@ -159,7 +159,7 @@ fn differences(checkpoint: &str, here: &str) -> String {
         flatten("", &text.parse().unwrap_or_default(), &mut out);
         out
     };
-    let (a, b) = (keys(checkpoint), keys(here));
+    let (a, b) = (keys(theirs), keys(here));
     let value = |all: &[(String, String)], key: &str| {
         all.iter()
             .find(|(k, _)| k == key)
@@ -173,7 +173,7 @@ fn differences(checkpoint: &str, here: &str) -> String {
         .filter(|k| value(&a, k) != value(&b, k))
         .map(|k| {
             format!(
-                "{k} ({} in the checkpoint, {} here)",
+                "{k} ({} in {theirs_name}, {} here)",
                 value(&a, k),
                 value(&b, k)
             )
@@ -269,10 +269,15 @@ impl Checkpoint {
     /// search of its algorithm, with the state's dimensions; genotypes of its encoding).
     pub fn check(&self, experiment: &Experiment, path: &Path) -> Result<(), CheckpointError> {
         let here = fingerprint(experiment);
-        if self.experiment != here {
+        // The same experiment written by another version of rone (a key it did not
+        // write standing at its default) reads back to the same fingerprint.
+        let same = self.experiment == here
+            || Experiment::load(&self.experiment, "the checkpoint's experiment", &[])
+                .is_ok_and(|theirs| fingerprint(&theirs) == here);
+        if !same {
             return Err(CheckpointError::OtherExperiment {
                 path: path.to_path_buf(),
-                differences: differences(&self.experiment, &here),
+                differences: differences(&self.experiment, &here, "the checkpoint"),
             });
         }
         self.check_state(experiment)
@@ -312,14 +317,85 @@ impl Checkpoint {
                 self.evaluations, experiment.budget
             ));
         }
-        Ok(())
+        self.check_counters(experiment)
+    }
+
+    /// The reason the counters and the best do not fit together (every generation
+    /// costs episodes; a generation's best is post-evaluated, or only the last
+    /// generation is), if they do not.
+    fn check_counters(&self, experiment: &Experiment) -> Result<(), String> {
+        let generations = self.generation;
+        if generations > self.evaluations {
+            return Err(format!(
+                "it counts {generations} generations in {} episodes, but every generation \
+                 costs episodes",
+                self.evaluations
+            ));
+        }
+        if !(self.seconds.is_finite() && self.seconds >= 0.0) {
+            return Err(format!("it has run for {} seconds", self.seconds));
+        }
+        if self.csv_bytes > TABLE_LIMIT {
+            return Err(format!(
+                "it counts {} bytes of generations.csv",
+                self.csv_bytes
+            ));
+        }
+        let started = generations > 0;
+        if !started && self.evaluations > 0 {
+            return Err(format!(
+                "it counts {} episodes before its first generation",
+                self.evaluations
+            ));
+        }
+        match experiment.post_evaluation {
+            PostEvaluation::Best => {
+                if self.last_generation.is_some() {
+                    return Err("it keeps a last generation that this method does not".into());
+                }
+                match &self.best {
+                    None if started => {
+                        Err(format!("it has no best after {generations} generations"))
+                    }
+                    Some(_) if !started => Err("it has a best before any generation".into()),
+                    Some(best)
+                        if best.generation >= generations
+                            || best.evaluations > self.evaluations =>
+                    {
+                        Err(format!(
+                            "its best is of generation {} after {} episodes, after its own \
+                             {generations} generations and {} episodes",
+                            best.generation, best.evaluations, self.evaluations
+                        ))
+                    }
+                    _ => Ok(()),
+                }
+            }
+            PostEvaluation::LastGeneration => {
+                if self.best.is_some() {
+                    return Err("it has a best before the last generation is post-evaluated".into());
+                }
+                match &self.last_generation {
+                    None if started => Err(format!(
+                        "it keeps no last generation after {generations} generations"
+                    )),
+                    Some(last) if last.generation >= generations => Err(format!(
+                        "its last generation is {}, after its own {generations}",
+                        last.generation
+                    )),
+                    _ => Ok(()),
+                }
+            }
+        }
     }
 
     /// Writes the checkpoint atomically into the run folder `dir`.
     pub fn write(&self, dir: &Path) -> Result<(), CheckpointError> {
-        let path = Self::path(dir);
-        write_atomically(&path, &self.to_bytes())
-            .map_err(|source| CheckpointError::Write { path, source })
+        Ok(write_atomically(
+            &Self::path(dir),
+            &self.to_bytes(),
+            &CHECKPOINT_KIND,
+        )?)
     }
 
     /// The checkpoint of the run folder `dir`, checked against `experiment`; none if the
@@ -331,14 +407,7 @@ impl Checkpoint {
         }
         // The header first: a file that is not a whole checkpoint is refused before the
         // rest of it is read.
-        let io = |source| ReadError::Io {
-            path: path.clone(),
-            source,
-        };
-        let mut prefix = Vec::new();
-        let file = std::fs::File::open(&path).map_err(io)?;
-        let size = file.metadata().map_err(io)?.len();
-        file.take(81).read_to_end(&mut prefix).map_err(io)?;
+        let (prefix, size) = read_head(&path, "a checkpoint", 81)?;
         let (start, length, _) = Self::header(&prefix, &path)?;
         if size != start as u64 + length {
             return Err(CheckpointError::Damaged {

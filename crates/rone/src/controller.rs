@@ -49,7 +49,7 @@ pub use crate::body::{
 };
 use crate::config::{ProblemConfig, describe_schema_error};
 use crate::eval::{Evaluator, threads_or_cores};
-use crate::files::{CONTROLLER_LIMIT, ReadError, read_text};
+use crate::files::{CONTROLLER_LIMIT, FileKind, ReadError, read_text};
 use crate::problems::{EpisodeError, Problem};
 use crate::variation::Conditions;
 use serde::{Deserialize, Serialize};
@@ -57,6 +57,11 @@ use std::path::Path;
 
 /// The format tag of this version.
 pub const FORMAT: &str = "rone-controller/1";
+
+/// A controller file rone wrote (of this format version or another): its JSON starts
+/// with the format tag.
+pub const CONTROLLER_KIND: FileKind =
+    FileKind::starting_with("a controller file", "{\n  \"format\": \"rone-controller/");
 
 /// A saved controller.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -276,9 +281,9 @@ pub enum EvaluationError {
     /// The controller file could not be used.
     #[error(transparent)]
     Controller(#[from] ControllerError),
-    /// No episodes were asked for.
-    #[error("at least one episode is needed")]
-    NoEpisodes,
+    /// No episodes, or too many, were asked for.
+    #[error("{0} episodes: from 1 to {max}", max = crate::config::MAX_EPISODES)]
+    Episodes(usize),
     /// The evaluation threads could not be started.
     #[error("cannot start the evaluation threads: {0}")]
     Threads(String),
@@ -297,13 +302,13 @@ pub fn evaluate(
     threads: usize,
     each: bool,
 ) -> Result<Evaluation, EvaluationError> {
-    if episodes == 0 {
-        return Err(EvaluationError::NoEpisodes);
+    if !(1..=crate::config::MAX_EPISODES as usize).contains(&episodes) {
+        return Err(EvaluationError::Episodes(episodes));
     }
+    let threads = threads_or_cores(threads).map_err(|e| EvaluationError::Threads(e.to_string()))?;
     let (controller, problem_config) = ControllerFile::read(path)?;
     let problem = problem_config.build();
-    let evaluator = Evaluator::new(threads_or_cores(threads))
-        .map_err(|e| EvaluationError::Threads(e.to_string()))?;
+    let evaluator = Evaluator::new(threads).map_err(|e| EvaluationError::Threads(e.to_string()))?;
     problem.check()?;
     let space = problem.variation_space();
     let conditions = space.eval_conditions(seed, episodes);

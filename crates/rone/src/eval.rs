@@ -17,12 +17,44 @@ use crate::search::{Encoding, Genotype};
 use crate::variation::Conditions;
 use rayon::prelude::*;
 
-/// The threads to use for `threads`: itself, or one per core for 0.
-pub fn threads_or_cores(threads: usize) -> usize {
-    if threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        threads
+/// The cores this process may run on (its affinity and quota counted).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The most threads rone starts for one pool (of a run's episodes, or of a sweep's runs
+/// at a time): four for each core ([`cores`]). More never runs faster, and a mistyped
+/// count must not start thousands of threads.
+pub fn max_threads() -> usize {
+    4 * cores()
+}
+
+/// A thread count beyond [`max_threads`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{asked} threads are more than this machine runs at once: at most {max} (four for each of \
+     its {cores} cores), or 0 for one per core"
+)]
+pub struct TooManyThreads {
+    /// The threads asked for.
+    pub asked: usize,
+    /// The most allowed.
+    pub max: usize,
+    /// The machine's cores.
+    pub cores: usize,
+}
+
+/// The threads to use for `threads`: itself, or one per core for 0; at most
+/// [`max_threads`].
+pub fn threads_or_cores(threads: usize) -> Result<usize, TooManyThreads> {
+    match threads {
+        0 => Ok(cores()),
+        n if n <= max_threads() => Ok(n),
+        asked => Err(TooManyThreads {
+            asked,
+            max: max_threads(),
+            cores: cores(),
+        }),
     }
 }
 

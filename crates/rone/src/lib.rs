@@ -10,7 +10,7 @@
 //! The parts, from the bottom up (the layers are a test, `tests/architecture.rs`, and
 //! a chapter of the guide, `docs/architecture.md`): [`seed`] (named random streams),
 //! [`validate`] (the vocabulary of invalid values), [`files`] (bounded reads, atomic
-//! writes, safe removal), [`aggregation`] (episode scores into fitness),
+//! writes that replace only what rone wrote, folder locks), [`aggregation`] (episode scores into fitness),
 //! [`variation`] (condition spaces and matrices), [`schedule`] (which conditions each
 //! generation uses, the budget), [`lanes`] (SIMD lanes chosen at run time), [`net`]
 //! (controllers), [`optim`] (ask/tell optimizers), [`neat`] (NEAT's genomes, networks
@@ -18,7 +18,8 @@
 //! NEAT behind one interface), [`body`] (a controller's network or genome, as a file
 //! holds it), [`problems`], [`eval`] (serial and threaded evaluation); above them
 //! [`config`] (the experiment file), [`controller`] (the saved controller format),
-//! [`checkpoint`], [`run`] (the run loop), [`sweep`], [`functions`] (test functions
+//! [`checkpoint`], [`run_folder`] (a run's files, their marks and its lock), [`run`]
+//! (the run loop), [`sweep`], [`functions`] (test functions
 //! and their benchmark) and [`classic`] (the classic protocol: runs until solved on the
 //! double poles and XOR).
 
@@ -39,6 +40,7 @@ pub mod net;
 pub mod optim;
 pub mod problems;
 pub mod run;
+pub mod run_folder;
 pub mod schedule;
 pub mod search;
 pub mod seed;

@@ -25,8 +25,15 @@
 //! Resumed ([`Control::resume`]), a run continues from the folder's checkpoint (or from
 //! the start, if it has none): `generations.csv` is cut back to the checkpoint's rows,
 //! `best.json` rewritten from its best, and every later generation is the one an
-//! uninterrupted run would have run, so the files come out byte for byte the same. When
-//! the run ends its checkpoint is removed, after `summary.json` is written.
+//! uninterrupted run would have run, so the files come out byte for byte the same. Every
+//! check a resume makes (the checkpoint against the experiment, its counters, the rows
+//! of `generations.csv`) passes before the first file is written, so a refused resume
+//! changes nothing. When the run ends its checkpoint is removed, after `summary.json`
+//! is written. The loop works in a [`RunFolder`], which this process holds locked.
+//!
+//! **A diverging search** (a candidate whose parameters are not all finite, as when a
+//! step size overflows) ends the run with [`RunError::Diverged`] at that generation:
+//! `best.json` keeps the best found before it, never parameters that are not numbers.
 //!
 //! **Episodes elsewhere.** The loop asks an [`Episodes`] for its matrices: this
 //! process's threads ([`run_with`]) or the ranks of an MPI job ([`run_using`] with the
@@ -40,17 +47,22 @@ pub use crate::aggregation::ScoreSummary;
 use crate::aggregation::mean;
 use crate::checkpoint::{Best, Checkpoint, CheckpointError, LastGeneration, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, PostEvaluation};
+use crate::controller::CONTROLLER_KIND;
 use crate::controller::{ControllerBody, ControllerFile, FORMAT};
 use crate::eval::{Episodes, EvaluationError, Evaluator};
 use crate::files::{
-    CONFIG_LIMIT, FolderError, RESULT_LIMIT, ReadError, TABLE_LIMIT, read_text, remove_run_folder,
-    run_folder_files, sync_folder, write_atomically,
+    CONFIG_LIMIT, ReadError, TABLE_LIMIT, WriteError, create_new, read_text, sync_folder,
+    write_atomically,
 };
 use crate::optim::Restart;
 use crate::optim::shaping::{rank_key, ranking};
 use crate::problems::{EpisodeError, Problem};
+use crate::run_folder::{
+    CONFIG_KIND, CSV_HEADER, FolderError, RunFolder, SUMMARY_FORMAT, SUMMARY_KIND, is_finished,
+    run_folder_files,
+};
 use crate::schedule::{Budget, Schedule};
-use crate::search::{AnySearch, Search};
+use crate::search::{AnySearch, Genotype, Search};
 use crate::seed::stream;
 use crate::seed::{FNV1A_START, fnv1a_extend};
 use serde::Serialize;
@@ -70,14 +82,12 @@ pub enum RunError {
         /// The cause.
         source: std::io::Error,
     },
-    /// The output folder exists and overwriting was not asked for.
-    #[error(
-        "{0}: the run folder already exists (choose another --out, --resume it, or --force to replace it)"
-    )]
-    Exists(PathBuf),
-    /// The folder could not be replaced.
+    /// The run folder could not be made, opened, locked or cleared.
     #[error(transparent)]
     Folder(#[from] FolderError),
+    /// A file of the run could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
     /// The checkpoint could not be read or written.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
@@ -127,9 +137,34 @@ pub enum RunError {
     /// A file could not be read.
     #[error(transparent)]
     Read(#[from] ReadError),
-    /// The folder to resume holds no run.
-    #[error("{0}: not a run folder to resume (it has no config.toml)")]
-    NotRunFolder(PathBuf),
+    /// The search asked for candidates whose parameters are not all finite numbers
+    /// (its step size overflowed): the run ends, its best so far in `best.json`.
+    #[error(
+        "generation {generation}: the search diverged: it asked for a candidate whose parameters \
+         are not all finite numbers{step}; the run ends here, {best}",
+        step = step_size.map_or(String::new(), |s| format!(" (its step size is {s})")),
+        best = if *has_best {
+            format!("its best controller so far in {}", folder.join("best.json").display())
+        } else {
+            "before it found any controller".to_string()
+        }
+    )]
+    Diverged {
+        /// The run folder.
+        folder: PathBuf,
+        /// The generation.
+        generation: u64,
+        /// The search's step size then.
+        step_size: Option<f64>,
+        /// Whether `best.json` holds a controller.
+        has_best: bool,
+    },
+    /// The checkpoint leaves no generation to run and no best controller.
+    #[error(
+        "{0}: its checkpoint leaves no generation to run in the budget and holds no best \
+         controller; it was not written by this run"
+    )]
+    NoBest(PathBuf),
     /// The thread pool could not be built.
     #[error("cannot start {threads} evaluation threads: {message}")]
     Threads {
@@ -245,6 +280,11 @@ pub struct Summary {
 pub trait Observer {
     /// Called after each generation with the episodes used and the budget.
     fn generation(&mut self, record: &GenerationRecord, budget: &Budget);
+
+    /// Called once the budget is spent, before the final post-evaluation (of the last
+    /// generation, if it is the one post-evaluated) and the test: from here the run
+    /// ends with its summary, not at the end of a generation.
+    fn finishing(&mut self) {}
 }
 
 /// An observer that does nothing.
@@ -264,10 +304,6 @@ fn cell(value: Option<f64>) -> String {
     value.map_or(String::new(), |v| v.to_string())
 }
 
-/// The header of `generations.csv`.
-const CSV_HEADER: &str =
-    "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size\n";
-
 /// `generations.csv` as it is written: its length and hash so far, which a checkpoint
 /// records.
 struct Records {
@@ -280,7 +316,7 @@ struct Records {
 impl Records {
     /// A new `generations.csv` at `path`, with its header.
     fn create(path: PathBuf) -> Result<Self, RunError> {
-        let file = std::fs::File::create(&path).map_err(io_error(&path))?;
+        let file = create_new(&path)?;
         let mut records = Records {
             file: std::io::BufWriter::new(file),
             path,
@@ -291,20 +327,28 @@ impl Records {
         Ok(records)
     }
 
-    /// The `generations.csv` at `path` cut back to its first `bytes` bytes, which must
-    /// hash to `hash` (the checkpoint's record of them), to be continued.
-    fn resume(path: PathBuf, bytes: u64, hash: u64) -> Result<Self, RunError> {
-        let mut file = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(&path)
-            .map_err(io_error(&path))?;
+    /// The `generations.csv` at `path`, checked to start with `bytes` bytes that hash
+    /// to `hash` (the checkpoint's record of them), and nothing changed yet: [`Records::cut`]
+    /// then cuts it back to them, to be continued.
+    fn check(path: PathBuf, bytes: u64, hash: u64) -> Result<Self, RunError> {
         let mismatch = |why: String| RunError::Records {
             path: path.clone(),
             bytes,
             why,
         };
-        let length = file.metadata().map_err(io_error(&path))?.len();
+        if bytes < CSV_HEADER.len() as u64 {
+            return Err(mismatch("fewer than its header's".into()));
+        }
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(io_error(&path))?;
+        let meta = file.metadata().map_err(io_error(&path))?;
+        if !meta.is_file() {
+            return Err(mismatch("it is not a regular file".into()));
+        }
+        let length = meta.len();
         if length < bytes {
             return Err(mismatch(format!("it has only {length}")));
         }
@@ -321,15 +365,21 @@ impl Records {
         if found != hash {
             return Err(mismatch("their hash differs".into()));
         }
-        file.set_len(bytes).map_err(io_error(&path))?;
-        file.seek(std::io::SeekFrom::End(0))
-            .map_err(io_error(&path))?;
         Ok(Records {
             file: std::io::BufWriter::new(file),
             path,
             bytes,
             hash,
         })
+    }
+
+    /// Cuts the checked file ([`Records::check`]) back to the checkpoint's rows.
+    fn cut(mut self) -> Result<Self, RunError> {
+        let file = self.file.get_mut();
+        file.set_len(self.bytes).map_err(io_error(&self.path))?;
+        file.seek(std::io::SeekFrom::End(0))
+            .map_err(io_error(&self.path))?;
+        Ok(self)
     }
 
     /// Appends `text` and flushes it.
@@ -352,19 +402,6 @@ impl Records {
     }
 }
 
-/// Creates the run folder `out`. An existing one is an error unless `force`, and even
-/// then it is replaced only if it is a rone run folder (see
-/// [`crate::files::remove_run_folder`]).
-pub fn create_run_folder(out: &Path, force: bool) -> Result<(), RunError> {
-    if std::fs::symlink_metadata(out).is_ok() {
-        if !force {
-            return Err(RunError::Exists(out.to_path_buf()));
-        }
-        remove_run_folder(out)?;
-    }
-    std::fs::create_dir_all(out).map_err(io_error(out))
-}
-
 /// How a run starts (`rone run`): a new run, or an interrupted one resumed.
 #[derive(Clone, Copy, Debug)]
 pub enum Start<'a> {
@@ -381,15 +418,20 @@ pub enum Start<'a> {
     Resume(&'a Path),
 }
 
-/// A run ready to start: its experiment, its folder, and whether it resumes.
-#[derive(Clone, Debug)]
+/// A run ready to start: its experiment, its folder (locked), and whether it resumes.
+#[derive(Debug)]
 pub struct Prepared {
     /// The experiment, with the overrides applied.
     pub experiment: Experiment,
     /// The run folder: created for a new run, the one to resume otherwise.
-    pub folder: PathBuf,
+    pub folder: RunFolder,
     /// Whether the run continues from the folder's checkpoint.
     pub resume: bool,
+    /// The files `--force` removed, of the run the folder held.
+    pub removed: Vec<PathBuf>,
+    /// What the user should know before the run starts (a temporary file a killed
+    /// process left).
+    pub notices: Vec<String>,
 }
 
 /// The default run folder of the experiment file `experiment` (`None`: the embedded
@@ -416,26 +458,26 @@ pub fn default_folder(experiment: Option<&Path>, seed: u64) -> PathBuf {
 
 /// Prepares a run as `rone run` does: loads its experiment with `overrides`
 /// (`section.key=value`) applied, checks that its episodes can run here, and creates
-/// its folder (see [`create_run_folder`]), or
-/// checks that the folder to resume holds a run and nothing but a run's files.
-/// `Ok(None)`: the run to resume is already finished.
+/// and locks its folder ([`RunFolder::create`]; with `force`, an existing run folder's
+/// files are removed, unless one is the experiment file), or locks the folder to resume
+/// and checks that it holds a run and nothing but a run's files. Nothing is written
+/// before every check has passed. `Ok(None)`: the run to resume is already finished.
 pub fn prepare(start: Start<'_>, overrides: &[String]) -> Result<Option<Prepared>, RunError> {
     match start {
         Start::Resume(dir) => {
-            let config = dir.join("config.toml");
-            if !config.is_file() {
-                return Err(RunError::NotRunFolder(dir.to_path_buf()));
-            }
+            let folder = RunFolder::open(dir)?;
             if is_finished(dir) {
                 return Ok(None);
             }
-            run_folder_files(dir)?;
+            let config = dir.join("config.toml");
             let text = read_text(&config, "a run's config.toml", CONFIG_LIMIT)?;
             let experiment = Experiment::load(&text, &config.display().to_string(), overrides)?;
             Ok(Some(Prepared {
                 experiment,
-                folder: dir.to_path_buf(),
+                notices: stale_temporaries(dir),
+                folder,
                 resume: true,
+                removed: Vec::new(),
             }))
         }
         Start::New {
@@ -461,26 +503,53 @@ pub fn prepare(start: Start<'_>, overrides: &[String]) -> Result<Option<Prepared
             let experiment = Experiment::load(&text, &origin, overrides)?;
             // A problem whose episodes cannot run here stops the run before its folder.
             experiment.file.problem.build().check()?;
-            let folder =
-                out.map_or_else(|| default_folder(path, experiment.seed), Path::to_path_buf);
-            create_run_folder(&folder, force)?;
+            let path = out.map_or_else(|| default_folder(path, experiment.seed), Path::to_path_buf);
+            let inputs: Vec<&Path> = start_inputs(&start);
+            let (folder, removed) = RunFolder::create(&path, force, &inputs)?;
             Ok(Some(Prepared {
                 experiment,
                 folder,
                 resume: false,
+                removed,
+                notices: Vec::new(),
             }))
         }
     }
 }
 
-/// Whether the run folder `dir` holds a finished run: a `summary.json` that reads back
-/// and a `best.json`.
-pub fn is_finished(dir: &Path) -> bool {
-    read_text(&dir.join("summary.json"), "a summary", RESULT_LIMIT)
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .is_some_and(|v| v["format"] == "rone-summary/1" && v["best_performance"].is_number())
-        && dir.join("best.json").is_file()
+/// The files a new run reads (its experiment file), which `--force` must not remove.
+fn start_inputs<'a>(start: &Start<'a>) -> Vec<&'a Path> {
+    match start {
+        Start::New {
+            experiment: Some(path),
+            ..
+        } => vec![*path],
+        _ => Vec::new(),
+    }
+}
+
+/// What the temporary files in the run folder `dir` say: a process was killed while it
+/// wrote the file (they are never read; the next write of the file replaces them).
+fn stale_temporaries(dir: &Path) -> Vec<String> {
+    run_folder_files(dir)
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "tmp"))
+        .map(|tmp| {
+            let file = tmp.with_extension("");
+            let name = file.file_name().unwrap_or_default().to_string_lossy();
+            let kept = if file.exists() {
+                format!("{name} as it was before that write")
+            } else {
+                format!("no {name}")
+            };
+            format!(
+                "{}: an unfinished write of {name}, left by a process killed while writing it; \
+                 it is not used: the run resumes with {kept}",
+                tmp.display()
+            )
+        })
+        .collect()
 }
 
 /// How a run starts, and when it stops before its budget is spent.
@@ -494,7 +563,8 @@ pub struct Control<'a> {
     pub stop: Option<&'a AtomicBool>,
 }
 
-/// Runs `experiment`, writing its outputs into the existing folder `out`.
+/// Runs `experiment`, writing its outputs into the folder `out`, which must be empty or
+/// absent (see [`RunFolder::empty`]).
 pub fn run(
     experiment: &Experiment,
     out: &Path,
@@ -509,14 +579,16 @@ pub fn run(
 }
 
 /// Runs `experiment` on `problem` (the experiment's own problem, or one that wraps it to
-/// watch the episodes), writing its outputs into the existing folder `out`.
+/// watch the episodes), writing its outputs into the folder `out`, which must be empty
+/// or absent.
 pub fn run_on(
     experiment: &Experiment,
     problem: &dyn Problem,
     out: &Path,
     observer: &mut dyn Observer,
 ) -> Result<Summary, RunError> {
-    run_with(experiment, problem, out, observer, Control::default())
+    let folder = RunFolder::empty(out)?;
+    run_with(experiment, problem, &folder, observer, Control::default())
 }
 
 /// Whether `performance` beats the best so far, compared as fitness is ranked (NaN and
@@ -525,12 +597,12 @@ fn beats(performance: f64, best: Option<&Best>) -> bool {
     best.is_none_or(|b| rank_key(performance) > rank_key(b.performance))
 }
 
-/// Runs or resumes (see [`Control`]) `experiment` on `problem` in the folder `out`, on
-/// `run.threads` threads of this process.
+/// Runs or resumes (see [`Control`]) `experiment` on `problem` in the run folder
+/// `folder`, on `run.threads` threads of this process.
 pub fn run_with(
     experiment: &Experiment,
     problem: &dyn Problem,
-    out: &Path,
+    folder: &RunFolder,
     observer: &mut dyn Observer,
     control: Control,
 ) -> Result<Summary, RunError> {
@@ -538,21 +610,27 @@ pub fn run_with(
         threads: experiment.threads,
         message: e.to_string(),
     })?;
-    run_using(experiment, problem, out, observer, control, &evaluator)
+    run_using(experiment, problem, folder, observer, control, &evaluator)
 }
 
 /// [`run_with`], its episodes run by `evaluator` (this process's threads, or the ranks of
 /// an MPI job): the outputs are the same bits whatever runs them. If the evaluator loses
 /// a generation midway, the run writes a checkpoint of its state before that generation
 /// and ends with [`RunError::Interrupted`].
+///
+/// A new run needs a folder that holds no run's files yet. Resumed, every check (the
+/// checkpoint against the experiment, `generations.csv` against the checkpoint) passes
+/// before any file is written, so a refused resume changes nothing; a folder without a
+/// checkpoint starts again from the start.
 pub fn run_using(
     experiment: &Experiment,
     problem: &dyn Problem,
-    out: &Path,
+    folder: &RunFolder,
     observer: &mut dyn Observer,
     control: Control,
     evaluator: &dyn Episodes,
 ) -> Result<Summary, RunError> {
+    let out = folder.path();
     let started = Instant::now();
     evaluator.check(problem)?;
     let encoding = &experiment.encoding;
@@ -578,8 +656,11 @@ pub fn run_using(
         seed: experiment.seed,
     };
     let write_best = |best: &Best| {
-        write_atomically(&best_path, controller(best).to_json().as_bytes())
-            .map_err(io_error(&best_path))
+        write_atomically(
+            &best_path,
+            controller(best).to_json().as_bytes(),
+            &CONTROLLER_KIND,
+        )
     };
     // Keeps `found` as the best if it beats the best so far, writing best.json.
     let keep_if_better = |best: &mut Option<Best>, found: Best| -> Result<(), RunError> {
@@ -597,11 +678,13 @@ pub fn run_using(
     let (mut search, mut generation, mut budget, mut best, mut last_generation, mut csv, before) =
         match resumed {
             Some(c) => {
+                // Checked before anything is written.
+                let csv = Records::check(csv_path, c.csv_bytes, c.csv_hash)?;
                 match &c.best {
                     Some(b) => write_best(b)?,
                     None => remove_if_present(&best_path)?,
                 }
-                let csv = Records::resume(csv_path, c.csv_bytes, c.csv_hash)?;
+                let csv = csv.cut()?;
                 let budget = Budget::resumed(experiment.budget, c.evaluations);
                 (
                     c.search,
@@ -614,10 +697,17 @@ pub fn run_using(
                 )
             }
             None => {
-                remove_if_present(&best_path)?;
+                if control.resume {
+                    // Interrupted before its first checkpoint: it starts again.
+                    folder.clear()?;
+                } else if run_folder_files(out)?
+                    .iter()
+                    .any(|f| *f != folder.lock_path())
+                {
+                    return Err(FolderError::Exists(out.to_path_buf()).into());
+                }
                 let config = out.join("config.toml");
-                write_atomically(&config, experiment.to_toml().as_bytes())
-                    .map_err(io_error(&config))?;
+                write_atomically(&config, experiment.to_toml().as_bytes(), &CONFIG_KIND)?;
                 let csv = Records::create(csv_path)?;
                 sync_folder(out).map_err(io_error(out))?;
                 let budget = Budget::new(experiment.budget);
@@ -687,6 +777,14 @@ pub fn run_using(
         let mut candidates = search.ask(&mut stream(experiment.seed, "ask", generation));
         let told = candidates.len();
         candidates.extend(search.extra_candidate());
+        if !candidates.iter().all(Genotype::is_finite) {
+            return Err(RunError::Diverged {
+                folder: out.to_path_buf(),
+                generation,
+                step_size: search.step_size(),
+                has_best: best.is_some(),
+            });
+        }
         let post_cost = if every_generation { experiment.nve } else { 0 };
         let cost = (candidates.len() * experiment.nee + post_cost) as u64;
         // Post-evaluating the last generation's candidates at the end needs room for
@@ -811,6 +909,7 @@ pub fn run_using(
     }
     // Lost at the end, the run checkpoints its state after the last generation: resumed,
     // it goes straight to this final post-evaluation and test.
+    observer.finishing();
     let (best_before, used_before) = (best.clone(), budget.used());
     let mut lost_at_end = |error| {
         interrupted(
@@ -842,7 +941,9 @@ pub fn run_using(
         )?;
     }
 
-    let best = best.expect("validation guarantees that the first generation fits in the budget");
+    // Validation makes the first generation fit in the budget; only a checkpoint that
+    // this run did not write can leave none.
+    let best = best.ok_or_else(|| RunError::NoBest(out.to_path_buf()))?;
     let test = if experiment.test_episodes > 0 {
         let matrix = schedule.test_matrix(experiment.test_episodes);
         let scores = evaluator
@@ -858,7 +959,7 @@ pub fn run_using(
         None
     };
     let summary = Summary {
-        format: "rone-summary/1",
+        format: SUMMARY_FORMAT,
         generations: generation,
         evaluations: budget.used(),
         budget: budget.limit(),
@@ -874,7 +975,7 @@ pub fn run_using(
     };
     let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
     let summary_path = out.join("summary.json");
-    write_atomically(&summary_path, json.as_bytes()).map_err(io_error(&summary_path))?;
+    write_atomically(&summary_path, json.as_bytes(), &SUMMARY_KIND)?;
     remove_if_present(&Checkpoint::path(out))?;
     Ok(summary)
 }

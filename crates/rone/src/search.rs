@@ -26,6 +26,17 @@ pub enum Genotype {
     Neat(Genome),
 }
 
+impl Genotype {
+    /// Whether every number of the genotype (a parameter, a connection's weight) is
+    /// finite.
+    pub fn is_finite(&self) -> bool {
+        match self {
+            Genotype::Vector(v) => v.iter().all(|x| x.is_finite()),
+            Genotype::Neat(genome) => genome.connections.iter().all(|c| c.weight.is_finite()),
+        }
+    }
+}
+
 /// How the NEAT networks of a run are built: their interface and bias unit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NeatSpec {

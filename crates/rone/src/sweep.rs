@@ -37,13 +37,25 @@
 //! `sweep.json` holds the base experiment, the common settings and every run with its
 //! own; a folder that holds another sweep's is refused.
 //!
-//! A run is finished when its `summary.json` reads back and its `config.toml` is the
-//! run's resolved experiment. An interrupted run (its `config.toml` the run's) is
-//! resumed from its checkpoint, or from its start if it has none, and ends as an
-//! uninterrupted run would; a run folder of another configuration is removed (only if
-//! it holds nothing but a run's own files) and run again, so no partial result enters
-//! the statistics. Asked to stop ([`Sweep::run_with`]), every run in progress stops at
-//! the end of its generation with a checkpoint, and no new run starts.
+//! A run is recognised by its experiment, not by the bytes of its files: a run folder
+//! is this run's when its `config.toml` reads as the same experiment (the same resolved
+//! keys and values, those that change a result; a key an older rone did not write
+//! stands at its default, and comments do not count). A run is finished when its
+//! `summary.json` reads back and its `generations.csv` holds the generations the summary
+//! counts. An interrupted run is resumed from its checkpoint, or from its start if it
+//! has none, and ends as an uninterrupted run would. A run folder of another
+//! experiment, or a damaged one, stops the sweep before any run starts, naming it; it
+//! is never removed ([`SweepOptions::redo_foreign`] moves it aside, to
+//! `NAME.foreign`, and runs the run again). Asked to stop, every run in progress stops
+//! at the end of its generation with a checkpoint, and no new run starts.
+//!
+//! **Two sweeps at once.** Every run folder is locked while a process works in it
+//! ([`RunFolder`]), and a run is judged (finished, to resume, new) only under its lock.
+//! A second `rone sweep` of the same folder (in another terminal, or another job of a
+//! cluster) therefore never runs a run twice or writes into one in progress: it skips
+//! the runs another process holds ([`SweepReport::elsewhere`]) and runs the others, so
+//! the two share the work. The sweep folder's own files (moving runs aside,
+//! `sweep.sbatch`, the report) are written under the folder's lock.
 //!
 //! **Shards.** A sweep can be cut into N deterministic shares ([`Shard`], `K/N`: the
 //! runs whose index is K modulo N) run as separate processes, on one machine or on the
@@ -52,13 +64,15 @@
 //! each only its own run folders; when all are done the folder is the unsharded
 //! sweep's, and its report the same.
 
-use crate::checkpoint::Checkpoint;
+use crate::checkpoint::{Checkpoint, differences, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, describe_toml_error};
 use crate::files::{
-    CONFIG_LIMIT, FolderError, MANIFEST_LIMIT, ReadError, is_publish_temporary, publish_once,
-    read_text, run_folder_files, write_atomically,
+    CONFIG_LIMIT, FileKind, FolderLock, LOCK_FILE, LockError, MANIFEST_LIMIT, RESULT_LIMIT,
+    ReadError, TABLE_LIMIT, WriteError, is_publish_temporary, publish_once, read_bytes, read_text,
+    write_atomically,
 };
-use crate::run::{Control, RunError, create_run_folder, is_finished, run_with};
+use crate::run::{Control, RunError, run_with};
+use crate::run_folder::{FolderError, RunFolder, is_finished, run_folder_files};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -129,9 +143,33 @@ pub enum SweepError {
     /// The thread pool could not be built.
     #[error("cannot start {0} parallel runs")]
     Threads(usize),
-    /// A file rone would write exists and is not rone's.
-    #[error("{}: exists and was not written by rone; move it away or choose another --out", .0.display())]
-    NotOurs(PathBuf),
+    /// A file of the sweep folder could not be written.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    /// The sweep folder is in use by another process for longer than rone waits.
+    #[error(transparent)]
+    Lock(#[from] LockError),
+    /// A run's folder holds a run of another experiment.
+    #[error(
+        "{}: holds a run of another experiment ({differences}); the sweep stops and leaves it \
+         as it is: move it away, or run the sweep with --redo-foreign to move it aside to \
+         {}.foreign and run it again",
+        folder.display(), folder.file_name().unwrap_or_default().to_string_lossy()
+    )]
+    Foreign {
+        /// The run's folder.
+        folder: PathBuf,
+        /// How the experiments differ.
+        differences: String,
+    },
+    /// A run's folder is damaged: its files do not agree.
+    #[error("{}: damaged ({why}); the sweep stops and leaves it as it is: move it away", folder.display())]
+    Damaged {
+        /// The run's folder.
+        folder: PathBuf,
+        /// What does not agree.
+        why: String,
+    },
 }
 
 /// The sweep file as written.
@@ -174,8 +212,18 @@ pub struct Manifest {
     pub runs: Vec<SweepRun>,
 }
 
+/// Whether `name` is the name a sweep gives a run's folder, `c<cell>-r<replication>`:
+/// one plain name inside the sweep folder.
+pub fn is_run_name(name: &str) -> bool {
+    let digits = |part: &str| !part.is_empty() && part.bytes().all(|b| b.is_ascii_digit());
+    name.strip_prefix('c')
+        .and_then(|rest| rest.split_once("-r"))
+        .is_some_and(|(cell, replication)| digits(cell) && digits(replication))
+}
+
 impl Manifest {
-    /// Reads the manifest of the sweep folder `dir`.
+    /// Reads the manifest of the sweep folder `dir`; every run's folder it names is a
+    /// plain name inside `dir` ([`is_run_name`]).
     pub fn read(dir: &Path) -> Result<Self, SweepError> {
         let path = dir.join("sweep.json");
         let text = read_text(&path, "a sweep manifest", MANIFEST_LIMIT)?;
@@ -189,6 +237,13 @@ impl Manifest {
             return Err(invalid(format!(
                 "a sweep manifest of format {:?}, but this rone reads {FORMAT}",
                 manifest.format
+            )));
+        }
+        if let Some(run) = manifest.runs.iter().find(|r| !is_run_name(&r.name)) {
+            return Err(invalid(format!(
+                "run {:?}: not the name of a run's folder (c<cell>-r<replication>, inside the \
+                 sweep folder)",
+                run.name
             )));
         }
         Ok(manifest)
@@ -261,11 +316,75 @@ pub struct SweepReport {
     pub skipped: usize,
     /// Runs found interrupted and continued from their checkpoint.
     pub resumed: usize,
-    /// Runs found interrupted before their first checkpoint, or of another
-    /// configuration, and run again from the start.
+    /// Runs found interrupted before their first checkpoint, and run again from the
+    /// start.
     pub redone: usize,
     /// Runs run now (the resumed and redone included).
     pub ran: usize,
+    /// Runs found in progress in another process (another `rone sweep` of this folder),
+    /// left to it.
+    pub elsewhere: usize,
+    /// The folders of another experiment moved aside (`--redo-foreign`), as
+    /// `NAME → NAME.foreign`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub moved: Vec<String>,
+}
+
+impl SweepReport {
+    /// Counts one run's outcome.
+    pub fn count(&mut self, outcome: RunOutcome) {
+        match outcome {
+            RunOutcome::Finished => self.skipped += 1,
+            RunOutcome::Elsewhere => self.elsewhere += 1,
+            RunOutcome::New | RunOutcome::Resumed | RunOutcome::Redone => {
+                self.ran += 1;
+                self.resumed += usize::from(outcome == RunOutcome::Resumed);
+                self.redone += usize::from(outcome == RunOutcome::Redone);
+            }
+        }
+    }
+}
+
+/// How one run of a sweep went ([`run_in`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RunOutcome {
+    /// It was finished already (by another process meanwhile, if [`Sweep::pending`]
+    /// had listed it).
+    Finished,
+    /// Another process held its folder: left to it.
+    Elsewhere,
+    /// Run from the start in a new folder.
+    New,
+    /// Continued from its checkpoint.
+    Resumed,
+    /// Interrupted before its first checkpoint, and run again from the start.
+    Redone,
+}
+
+/// How a sweep runs ([`Sweep::run_shard`]).
+#[derive(Clone, Copy, Debug)]
+pub struct SweepOptions<'a> {
+    /// Runs at a time.
+    pub jobs: usize,
+    /// The share of the runs to run.
+    pub shard: Shard,
+    /// When set (by a signal handler), every run in progress stops at the end of its
+    /// generation with a checkpoint, and no new run starts.
+    pub stop: Option<&'a AtomicBool>,
+    /// Move a run folder of another experiment aside (to `NAME.foreign`) and run the run
+    /// again, rather than stop.
+    pub redo_foreign: bool,
+}
+
+impl Default for SweepOptions<'_> {
+    fn default() -> Self {
+        SweepOptions {
+            jobs: 1,
+            shard: Shard::WHOLE,
+            stop: None,
+            redo_foreign: false,
+        }
+    }
 }
 
 impl Sweep {
@@ -496,7 +615,7 @@ impl Sweep {
             let path = entry.map_err(io)?.path();
             let name = path.file_name().unwrap_or_default().to_string_lossy();
             let experiment = path.is_file() && path.extension().is_some_and(|e| e == "toml");
-            if experiment || is_publish_temporary(&name, "sweep.json") {
+            if experiment || name == LOCK_FILE || is_publish_temporary(&name, "sweep.json") {
                 continue;
             }
             if out.join("sweep.json").exists() {
@@ -520,67 +639,67 @@ impl Sweep {
         })?;
         self.prepare(array.out)?;
         let path = array.out.join("sweep.sbatch");
-        if std::fs::symlink_metadata(&path).is_ok() {
-            let ours = std::fs::read(&path).is_ok_and(|bytes| {
-                String::from_utf8_lossy(&bytes).lines().nth(1) == Some(SLURM_HEADER)
-            });
-            if !ours {
-                return Err(SweepError::NotOurs(path));
-            }
-        }
-        write_atomically(&path, script.as_bytes()).map_err(|source| SweepError::Io {
-            path: path.clone(),
-            source,
-        })?;
+        let _lock = lock_sweep_folder(array.out)?;
+        write_atomically(&path, script.as_bytes(), &SLURM_KIND)?;
         Ok(path)
     }
 
     /// Runs every run not finished in `out` (see [`Sweep::prepare`]), `jobs` at a time.
     pub fn run(&self, out: &Path, jobs: usize) -> Result<SweepReport, SweepError> {
-        self.run_with(out, jobs, None)
+        self.run_shard(
+            out,
+            &SweepOptions {
+                jobs,
+                ..SweepOptions::default()
+            },
+        )
     }
 
-    /// [`Sweep::run`], stopping early when `stop` is set: every run in progress stops at
-    /// the end of its generation with a checkpoint, no new run starts, and the result is
+    /// Runs the runs of `options.shard` not finished in `out`, `options.jobs` at a time.
+    /// Shards of one sweep may run at the same time, as separate processes on any
+    /// machines sharing the folder: they write `sweep.json` once between them and never
+    /// the same run folder; so may two processes of the same shard (each skips the runs
+    /// the other holds). Stopped ([`SweepOptions::stop`]), the result is
     /// [`SweepError::Stopped`].
-    pub fn run_with(
-        &self,
-        out: &Path,
-        jobs: usize,
-        stop: Option<&AtomicBool>,
-    ) -> Result<SweepReport, SweepError> {
-        self.run_shard(out, jobs, Shard::WHOLE, stop)
-    }
-
-    /// [`Sweep::run_with`] for the runs of `shard` only. Shards of one sweep may run at
-    /// the same time, as separate processes on any machines sharing the folder: they
-    /// write `sweep.json` once between them and never the same run folder.
     pub fn run_shard(
         &self,
         out: &Path,
-        jobs: usize,
-        shard: Shard,
-        stop: Option<&AtomicBool>,
+        options: &SweepOptions<'_>,
     ) -> Result<SweepReport, SweepError> {
         self.prepare(out)?;
-        let pending = self.pending(out, shard)?;
+        let pending = self.pending(out, options.shard, options.redo_foreign)?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(jobs.max(1))
+            .num_threads(options.jobs.max(1))
             .build()
-            .map_err(|_| SweepError::Threads(jobs))?;
-        pool.install(|| {
+            .map_err(|_| SweepError::Threads(options.jobs))?;
+        let outcomes = pool.install(|| {
             pending
                 .runs
                 .par_iter()
-                .try_for_each(|run| self.run_one(out, run, stop))
+                .map(|&index| self.run_one(out, index, options.stop))
+                .collect::<Result<Vec<_>, _>>()
         })?;
-        Ok(pending.report)
+        let mut report = pending.report;
+        for outcome in outcomes {
+            report.count(outcome);
+        }
+        Ok(report)
     }
 
     /// The runs of `shard` still to do in the prepared folder `out` ([`Sweep::prepare`]),
-    /// and the report of running them.
-    pub fn pending(&self, out: &Path, shard: Shard) -> Result<Pending, SweepError> {
+    /// checked before any of them runs: a run folder that holds what rone did not write,
+    /// a run of another experiment or a damaged run stops the sweep here, with nothing
+    /// changed (with `redo_foreign`, the folders of another experiment are moved aside,
+    /// once every run has been checked). The report counts the runs found finished;
+    /// the others are counted as they run.
+    pub fn pending(
+        &self,
+        out: &Path,
+        shard: Shard,
+        redo_foreign: bool,
+    ) -> Result<Pending, SweepError> {
         let mut runs = Vec::new();
+        let mut foreign = Vec::new();
         let mut report = SweepReport {
             shard: (shard != Shard::WHOLE).then(|| shard.to_string()),
             runs: 0,
@@ -588,6 +707,8 @@ impl Sweep {
             resumed: 0,
             redone: 0,
             ran: 0,
+            elsewhere: 0,
+            moved: Vec::new(),
         };
         for (index, (sweep_run, experiment)) in self.runs.iter().enumerate() {
             if !shard.holds(index) {
@@ -595,59 +716,186 @@ impl Sweep {
             }
             report.runs += 1;
             let folder = out.join(&sweep_run.name);
-            if finished(&folder, experiment) {
-                report.skipped += 1;
-                continue;
+            match run_state(&folder, experiment)? {
+                RunState::Finished => report.skipped += 1,
+                RunState::Foreign(differences) if redo_foreign => {
+                    foreign.push((folder, differences));
+                    runs.push(index);
+                }
+                RunState::Foreign(differences) => {
+                    return Err(SweepError::Foreign {
+                        folder,
+                        differences,
+                    });
+                }
+                RunState::New | RunState::Unfinished { .. } => runs.push(index),
             }
-            // Continued in place if it is this run's; otherwise started again.
-            let resume = folder.exists() && {
-                run_folder_files(&folder)?;
-                has_config(&folder, experiment)
-            };
-            if resume && Checkpoint::path(&folder).exists() {
-                report.resumed += 1;
-            } else if folder.exists() {
-                report.redone += 1;
-            }
-            runs.push(PendingRun { index, resume });
         }
-        report.ran = runs.len();
+        if !foreign.is_empty() {
+            let _lock = lock_sweep_folder(out)?;
+            for (folder, _) in foreign {
+                report.moved.push(move_aside(&folder)?);
+            }
+        }
         Ok(Pending { runs, report })
     }
 
-    /// Runs (or resumes) the pending run `run` in the folder `out`, on its experiment's
-    /// threads, stopping at the end of a generation with a checkpoint when `stop` is set.
+    /// Runs (or resumes) the run of index `index` in the folder `out` ([`run_in`]).
     pub fn run_one(
         &self,
         out: &Path,
-        run: &PendingRun,
+        index: usize,
         stop: Option<&AtomicBool>,
-    ) -> Result<(), SweepError> {
-        let (sweep_run, experiment) =
-            self.runs
-                .get(run.index)
-                .ok_or_else(|| SweepError::Invalid {
-                    origin: out.display().to_string(),
-                    message: format!("the sweep has no run {}", run.index),
-                })?;
-        run_in(out, &sweep_run.name, experiment, run.resume, stop)
+    ) -> Result<RunOutcome, SweepError> {
+        let (sweep_run, experiment) = self.runs.get(index).ok_or_else(|| SweepError::Invalid {
+            origin: out.display().to_string(),
+            message: format!("the sweep has no run {index}"),
+        })?;
+        run_in(out, &sweep_run.name, experiment, stop)
     }
 }
 
-/// Runs `experiment`, the sweep's run `name`, in its folder in the sweep folder `out`: a
-/// new one, or with `resume` the one there, continued; stops at the end of a generation
-/// with a checkpoint when `stop` is set, or before it starts if it is already set.
+/// What a run's folder holds, for a sweep.
+#[derive(Clone, Debug, PartialEq)]
+enum RunState {
+    /// Nothing yet: no folder, or one without a `config.toml`.
+    New,
+    /// This run, unfinished; with a checkpoint, or to start again.
+    Unfinished {
+        /// Whether it has a checkpoint.
+        checkpoint: bool,
+    },
+    /// This run, finished.
+    Finished,
+    /// A run of another experiment, and how they differ.
+    Foreign(String),
+}
+
+/// What the run folder `folder` of `experiment` holds (reading only): refused if it
+/// holds anything rone did not write, or a finished run whose files do not agree.
+fn run_state(folder: &Path, experiment: &Experiment) -> Result<RunState, SweepError> {
+    if std::fs::symlink_metadata(folder).is_err() {
+        return Ok(RunState::New);
+    }
+    run_folder_files(folder)?;
+    let config = folder.join("config.toml");
+    if std::fs::symlink_metadata(&config).is_err() {
+        return Ok(RunState::New);
+    }
+    if let Some(differences) = differs(&config, experiment) {
+        return Ok(RunState::Foreign(differences));
+    }
+    if is_finished(folder) {
+        check_records(folder)?;
+        return Ok(RunState::Finished);
+    }
+    Ok(RunState::Unfinished {
+        checkpoint: std::fs::symlink_metadata(Checkpoint::path(folder)).is_ok(),
+    })
+}
+
+/// How the experiment of the run's `config.toml` at `config` differs from `experiment`
+/// in what changes a result ([`fingerprint`]), if it does.
+fn differs(config: &Path, experiment: &Experiment) -> Option<String> {
+    let found = read_text(config, "a run's config.toml", CONFIG_LIMIT)
+        .map_err(|e| e.to_string())
+        .and_then(|text| {
+            Experiment::load(&text, &config.display().to_string(), &[]).map_err(|e| e.to_string())
+        });
+    match found {
+        Ok(found) if fingerprint(&found) == fingerprint(experiment) => None,
+        Ok(found) => Some(differences(
+            &fingerprint(&found),
+            &fingerprint(experiment),
+            "the folder",
+        )),
+        Err(why) => Some(format!(
+            "its config.toml does not read as an experiment: {why}"
+        )),
+    }
+}
+
+/// Checks that a finished run's `generations.csv` holds the generations its
+/// `summary.json` counts.
+fn check_records(folder: &Path) -> Result<(), SweepError> {
+    let damaged = |why: String| SweepError::Damaged {
+        folder: folder.to_path_buf(),
+        why,
+    };
+    let summary = read_text(&folder.join("summary.json"), "a summary", RESULT_LIMIT)?;
+    let generations = serde_json::from_str::<serde_json::Value>(&summary)
+        .ok()
+        .and_then(|v| v["generations"].as_u64())
+        .ok_or_else(|| damaged("its summary.json counts no generations".into()))?;
+    let csv = read_bytes(
+        &folder.join("generations.csv"),
+        "a generations.csv",
+        TABLE_LIMIT,
+    )?;
+    let rows = csv.iter().filter(|&&b| b == b'\n').count() as u64;
+    if rows != generations + 1 || csv.last() != Some(&b'\n') {
+        return Err(damaged(format!(
+            "its summary.json counts {generations} generations, but its generations.csv \
+             holds {} rows",
+            rows.saturating_sub(1)
+        )));
+    }
+    Ok(())
+}
+
+/// Moves the run folder `folder` aside, to `NAME.foreign` (or `NAME.foreign-2`, … if
+/// taken), once it is locked (a folder in use is not moved); says what moved where.
+fn move_aside(folder: &Path) -> Result<String, SweepError> {
+    let name = folder.file_name().unwrap_or_default().to_string_lossy();
+    let aside = (1..)
+        .map(|i| match i {
+            1 => folder.with_file_name(format!("{name}.foreign")),
+            i => folder.with_file_name(format!("{name}.foreign-{i}")),
+        })
+        .find(|p| std::fs::symlink_metadata(p).is_err())
+        .expect("some numbered name is free");
+    let held = RunFolder::open(folder)?;
+    std::fs::rename(folder, &aside).map_err(|source| SweepError::Io {
+        path: folder.to_path_buf(),
+        source,
+    })?;
+    drop(held);
+    Ok(format!(
+        "{name} → {}",
+        aside.file_name().unwrap_or_default().to_string_lossy()
+    ))
+}
+
+/// Locks the sweep folder `out` for writing its own files, waiting up to a minute for
+/// another process that holds it (writing its report, moving runs aside).
+pub fn lock_sweep_folder(out: &Path) -> Result<FolderLock, SweepError> {
+    let started = std::time::Instant::now();
+    loop {
+        match FolderLock::acquire(out) {
+            Err(LockError::Held { .. }) if started.elapsed().as_secs() < 60 => {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            other => return Ok(other?),
+        }
+    }
+}
+
+/// Runs `experiment`, the sweep's run `name`, in its folder in the sweep folder `out`,
+/// judged under the folder's lock: skipped if it is finished, left to the process that
+/// holds it if another does ([`RunOutcome::Elsewhere`]), resumed if it is unfinished,
+/// run from the start if it is new. A folder of another experiment is refused. Stops at
+/// the end of a generation with a checkpoint when `stop` is set, or before it starts if
+/// it is already set.
 pub fn run_in(
     out: &Path,
     name: &str,
     experiment: &Experiment,
-    resume: bool,
     stop: Option<&AtomicBool>,
-) -> Result<(), SweepError> {
+) -> Result<RunOutcome, SweepError> {
     if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
         return Err(SweepError::Stopped(out.to_path_buf()));
     }
-    let folder = out.join(name);
+    let path = out.join(name);
     let failed = |source| match source {
         RunError::Stopped { .. } => SweepError::Stopped(out.to_path_buf()),
         source => SweepError::Run {
@@ -655,31 +903,38 @@ pub fn run_in(
             source,
         },
     };
-    if !resume {
-        create_run_folder(&folder, true).map_err(failed)?;
-    }
+    let folder = match RunFolder::open_or_create(&path) {
+        Ok((folder, _)) => folder,
+        Err(FolderError::Lock(LockError::Held { .. })) => return Ok(RunOutcome::Elsewhere),
+        Err(e) => return Err(e.into()),
+    };
+    let (outcome, resume) = match run_state(&path, experiment)? {
+        RunState::Finished => return Ok(RunOutcome::Finished),
+        RunState::Foreign(differences) => {
+            return Err(SweepError::Foreign {
+                folder: path,
+                differences,
+            });
+        }
+        RunState::New => {
+            folder.clear()?;
+            (RunOutcome::New, false)
+        }
+        RunState::Unfinished { checkpoint: true } => (RunOutcome::Resumed, true),
+        RunState::Unfinished { checkpoint: false } => (RunOutcome::Redone, true),
+    };
     let control = Control { resume, stop };
     let problem = experiment.file.problem.build();
     run_with(experiment, problem.as_ref(), &folder, &mut (), control).map_err(failed)?;
-    Ok(())
-}
-
-/// A run of a sweep still to do.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct PendingRun {
-    /// Its index in the sweep's runs.
-    pub index: usize,
-    /// Whether it continues the folder it has (from its checkpoint, if any), rather than
-    /// start in a new one.
-    pub resume: bool,
+    Ok(outcome)
 }
 
 /// The runs of a sweep (or shard) still to do ([`Sweep::pending`]).
 #[derive(Clone, Debug)]
 pub struct Pending {
-    /// The runs, in the sweep's order.
-    pub runs: Vec<PendingRun>,
-    /// What running them all reports.
+    /// Their indices in the sweep's runs, in order.
+    pub runs: Vec<usize>,
+    /// The report so far: the runs found finished, the folders moved aside.
     pub report: SweepReport,
 }
 
@@ -703,6 +958,12 @@ pub struct SlurmArray<'a> {
 /// The first line after the shebang of a batch script [`slurm_script`] writes.
 pub const SLURM_HEADER: &str = "# Written by rone sweep --slurm.";
 
+/// A batch script [`slurm_script`] wrote.
+const SLURM_KIND: FileKind = FileKind::starting_with(
+    "a batch script",
+    "#!/bin/bash\n# Written by rone sweep --slurm.\n",
+);
+
 /// Why a job array cannot be written.
 fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
     if !(1..=MAX_RUNS).contains(&array.tasks) {
@@ -716,6 +977,18 @@ fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
             "--jobs {}: from 1 to 4096 cores a task",
             array.cpus
         ));
+    }
+    for (flag, path) in [
+        ("the sweep file", array.sweep),
+        ("the rone program", array.rone),
+    ] {
+        if path.to_string_lossy().chars().any(char::is_control) {
+            return Err(format!(
+                "{flag} {:?}: a path with a newline or another control character cannot go \
+                 into a batch script",
+                path.display().to_string()
+            ));
+        }
     }
     let out = array.out.display().to_string();
     if out
@@ -788,20 +1061,4 @@ pub fn slurm_script(array: &SlurmArray<'_>) -> Result<String, String> {
         rone = quote(array.rone),
         out = quote(array.out),
     ))
-}
-
-/// Whether `folder`'s `config.toml` is `experiment`'s resolved configuration.
-fn has_config(folder: &Path, experiment: &Experiment) -> bool {
-    read_text(
-        &folder.join("config.toml"),
-        "a run's config.toml",
-        CONFIG_LIMIT,
-    )
-    .is_ok_and(|text| text == experiment.to_toml())
-}
-
-/// Whether `folder` holds a finished run of `experiment`: a summary that reads back and
-/// the experiment's own resolved configuration.
-fn finished(folder: &Path, experiment: &Experiment) -> bool {
-    is_finished(folder) && has_config(folder, experiment)
 }

@@ -4,7 +4,8 @@
 
 use rone::controller::{ControllerFile, EvaluationError, evaluate};
 use rone::eval::Evaluator;
-use rone::run::{RunError, Start, default_folder, prepare, run};
+use rone::run::{Control, RunError, Start, default_folder, prepare, run_with};
+use rone::run_folder::FolderError;
 use rone::sweep::Sweep;
 use std::path::{Path, PathBuf};
 
@@ -31,7 +32,15 @@ fn finished_run(folder: &Path) {
     )
     .unwrap()
     .unwrap();
-    run(&prepared.experiment, &prepared.folder, &mut ()).unwrap();
+    let problem = prepared.experiment.file.problem.build();
+    run_with(
+        &prepared.experiment,
+        problem.as_ref(),
+        &prepared.folder,
+        &mut (),
+        Control::default(),
+    )
+    .unwrap();
 }
 
 #[test]
@@ -47,11 +56,11 @@ fn a_new_run_is_prepared_from_a_file_or_the_default_with_its_overrides() {
     };
     let prepared = prepare(start, &["method.nve=30".into()]).unwrap().unwrap();
     assert_eq!((prepared.experiment.nee, prepared.experiment.nve), (7, 30));
-    assert_eq!(prepared.folder, out);
+    assert_eq!(prepared.folder.path(), out);
     assert!(out.is_dir() && !prepared.resume);
     // The folder exists now: refused, and left as it is.
     let e = prepare(start, &[]).unwrap_err();
-    assert!(matches!(e, RunError::Exists(_)), "{e}");
+    assert!(matches!(e, RunError::Folder(FolderError::Exists(_))), "{e}");
     // The embedded default, and a bad override named with its origin.
     let out = dir.path().join("b");
     let default = Start::New {
@@ -132,7 +141,10 @@ fn an_external_problem_is_refused_before_its_folder_and_its_controllers_too() {
 fn a_run_to_resume_must_be_a_run_and_a_finished_one_is_left_alone() {
     let dir = tempfile::tempdir().unwrap();
     let e = prepare(Start::Resume(dir.path()), &[]).unwrap_err();
-    assert!(matches!(e, RunError::NotRunFolder(_)), "{e}");
+    assert!(
+        matches!(e, RunError::Folder(FolderError::NotRunFolder(_))),
+        "{e}"
+    );
     let run = dir.path().join("run");
     finished_run(&run);
     let before = std::fs::read(run.join("generations.csv")).unwrap();
@@ -182,10 +194,12 @@ fn a_saved_controller_is_evaluated_on_the_conditions_of_its_seed() {
     // Another seed, other conditions; the same seed, the same scores on any threads.
     assert_ne!(evaluate(&best, 40, 6, 1, false).unwrap(), evaluation);
     assert_eq!(evaluate(&best, 40, 5, 1, false).unwrap(), evaluation);
-    assert!(matches!(
-        evaluate(&best, 0, 5, 1, false),
-        Err(EvaluationError::NoEpisodes)
-    ));
+    for episodes in [0, 10_000_000_000] {
+        assert!(matches!(
+            evaluate(&best, episodes, 5, 1, false),
+            Err(EvaluationError::Episodes(n)) if n == episodes
+        ));
+    }
     let e = evaluate(&run.join("summary.json"), 10, 0, 1, false)
         .unwrap_err()
         .to_string();

@@ -7,7 +7,8 @@
 use rone::checkpoint::Checkpoint;
 use rone::config::{Experiment, ExperimentFile};
 use rone::controller::ControllerFile;
-use rone::run::{Control, GenerationRecord, run_with};
+use rone::run::{Control, GenerationRecord, RunError, run_with};
+use rone::run_folder::RunFolder;
 use rone::sweep::{Manifest, Sweep};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -377,7 +378,7 @@ fn stopped_run(dir: &Path, settings: &[&str]) -> Experiment {
     let error = run_with(
         &experiment,
         problem.as_ref(),
-        dir,
+        &RunFolder::empty(dir).unwrap(),
         &mut StopAt(&stop, 5),
         control,
     )
@@ -389,6 +390,20 @@ fn stopped_run(dir: &Path, settings: &[&str]) -> Experiment {
     experiment
 }
 
+/// Resumes the run in `dir` with `experiment`: "accepted" if it finishes, else why not.
+fn resume_in(dir: &Path, experiment: &Experiment) -> String {
+    let problem = experiment.file.problem.build();
+    let control = Control {
+        resume: true,
+        stop: None,
+    };
+    RunFolder::open(dir)
+        .map_err(RunError::from)
+        .and_then(|folder| run_with(experiment, problem.as_ref(), &folder, &mut (), control))
+        .map(|_| "accepted".to_string())
+        .unwrap_or_else(|e| e.to_string())
+}
+
 #[test]
 fn checkpoints_and_records() {
     let dir = tempfile::tempdir().unwrap();
@@ -397,16 +412,7 @@ fn checkpoints_and_records() {
     let path = Checkpoint::path(p);
     let bytes = std::fs::read(&path).unwrap();
     let checkpoint = Checkpoint::from_bytes(&bytes, &path).unwrap();
-    let resume = |e: &Experiment| {
-        let problem = e.file.problem.build();
-        let control = Control {
-            resume: true,
-            stop: None,
-        };
-        run_with(e, problem.as_ref(), p, &mut (), control)
-            .map(|_| "accepted".to_string())
-            .unwrap_or_else(|e| e.to_string())
-    };
+    let resume = |e: &Experiment| resume_in(p, e);
     let with_file = |bytes: Vec<u8>| {
         let (path, experiment) = (path.clone(), experiment.clone());
         move || {
@@ -491,7 +497,11 @@ fn checkpoints_and_records() {
         (
             "not a checkpoint",
             Box::new(with_file(b"{\"generation\": 3}".to_vec())),
-            &["checkpoint.cbor", "not a rone checkpoint"],
+            &[
+                "checkpoint.cbor",
+                "not a checkpoint rone wrote",
+                "left as it is",
+            ],
         ),
         (
             "wrong sizes",
@@ -529,7 +539,7 @@ fn checkpoints_and_records() {
     std::fs::write(&path, &bytes).unwrap();
     let csv = p.join("generations.csv");
     let rows = std::fs::read_to_string(&csv).unwrap();
-    std::fs::write(&csv, rows.replacen(",", ";", 3)).unwrap();
+    std::fs::write(&csv, rows.replacen("\n0,", "\n0;", 1)).unwrap();
     let message = resume(&experiment);
     assert!(
         message.contains("generations.csv") && message.contains("hash"),
@@ -565,6 +575,116 @@ fn checkpoints_and_records() {
     assert!(message.contains("not a generations.csv"), "{message}");
 }
 
+/// Every file of the folder `dir`, by name, with its bytes.
+fn snapshot(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            let name = e.file_name().to_string_lossy().into_owned();
+            (name, std::fs::read(e.path()).unwrap_or_default())
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// Checkpoints with a correct header and hash but counters, a best or a record that no
+/// run writes: each refused with its reason, and the refusal changes no file of the
+/// folder (not `best.json`, which a resume rewrites from the checkpoint only once every
+/// check has passed).
+#[test]
+fn crafted_checkpoints_are_refused_and_a_refusal_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    let experiment = stopped_run(p, &[]);
+    let path = Checkpoint::path(p);
+    let good = Checkpoint::from_bytes(&std::fs::read(&path).unwrap(), &path).unwrap();
+    // best.json is newer than the checkpoint, as it usually is.
+    std::fs::write(
+        p.join("best.json"),
+        std::fs::read_to_string(p.join("best.json"))
+            .unwrap()
+            .replacen("\"seed\": 1", "\"seed\": 1 ", 1),
+    )
+    .unwrap();
+    let resume = || resume_in(p, &experiment);
+    type Craft = fn(&mut Checkpoint);
+    let cases: [(&str, Craft, &[&str]); 9] = [
+        (
+            "no best",
+            |c| c.best = None,
+            &["no best after 5 generations"],
+        ),
+        (
+            "a best before any generation",
+            |c| {
+                c.generation = 0;
+                c.evaluations = 0;
+            },
+            &["a best before any generation"],
+        ),
+        (
+            "episodes before the first generation",
+            |c| {
+                c.generation = 0;
+                c.best = None;
+            },
+            &["episodes before its first generation"],
+        ),
+        (
+            "more generations than episodes",
+            |c| c.generation = c.evaluations + 1,
+            &["generations in"],
+        ),
+        (
+            "a best from the future",
+            |c| c.best.as_mut().unwrap().generation = 99,
+            &["its best is of generation 99"],
+        ),
+        (
+            "more than the budget",
+            |c| c.evaluations = u64::MAX,
+            &["more than the budget"],
+        ),
+        ("no time", |c| c.seconds = f64::NAN, &["NaN seconds"]),
+        (
+            "records shorter than their header",
+            |c| {
+                c.csv_bytes = 0;
+                c.csv_hash = 0xCBF2_9CE4_8422_2325;
+            },
+            &["generations.csv", "fewer than its header"],
+        ),
+        (
+            "records beyond any table",
+            |c| c.csv_bytes = u64::MAX,
+            &["bytes of generations.csv"],
+        ),
+    ];
+    for (name, craft, needles) in cases {
+        let mut crafted = good.clone();
+        craft(&mut crafted);
+        std::fs::write(&path, crafted.to_bytes()).unwrap();
+        let before = snapshot(p);
+        let message = resume();
+        for needle in needles {
+            assert!(
+                message.contains(needle),
+                "{name}: {needle:?} missing from: {message}"
+            );
+        }
+        assert_eq!(
+            snapshot(p),
+            before,
+            "{name}: the refusal changed the folder"
+        );
+    }
+    // The checkpoint as the run wrote it resumes, and finishes.
+    std::fs::write(&path, good.to_bytes()).unwrap();
+    assert_eq!(resume(), "accepted");
+}
+
 #[test]
 fn sweep_manifests() {
     let dir = tempfile::tempdir().unwrap();
@@ -595,6 +715,25 @@ fn sweep_manifests() {
                 "{needle:?} missing from: {message}"
             );
         }
+    }
+    // Every run's folder a manifest names stays inside the sweep folder.
+    for name in [
+        "../../home",
+        "/etc",
+        "c000-r00/../../x",
+        "",
+        ".",
+        "c1-r",
+        "c-r1",
+    ] {
+        let run = format!(
+            r#"{{"name": {name:?}, "cell": 0, "replication": 0, "settings": [], "seed": 1}}"#
+        );
+        let message = manifest(&good.replace("\"runs\": []", &format!("\"runs\": [{run}]")));
+        assert!(
+            message.contains("not the name of a run's folder"),
+            "{name}: {message}"
+        );
     }
     huge(&p.join("sweep.json"));
     let message = Manifest::read(p).unwrap_err().to_string();

@@ -408,6 +408,7 @@ impl rone::run::Observer for StopAt<'_> {
 #[test]
 fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
     use rone::run::{Control, RunError, run_with};
+    use rone::run_folder::RunFolder;
     use std::sync::atomic::AtomicBool;
     let files = |dir: &std::path::Path| -> Vec<String> {
         ["best.json", "generations.csv", "summary.json"]
@@ -471,7 +472,7 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
             let error = run_with(
                 &e,
                 problem.as_ref(),
-                resumed.path(),
+                &RunFolder::for_run(resumed.path(), i > 0).unwrap(),
                 &mut StopAt { flag: &flag, at },
                 control,
             )
@@ -485,7 +486,8 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
             resume: true,
             stop: None,
         };
-        run_with(&e, problem.as_ref(), resumed.path(), &mut (), control).unwrap();
+        let folder = RunFolder::open(resumed.path()).unwrap();
+        run_with(&e, problem.as_ref(), &folder, &mut (), control).unwrap();
         assert_eq!(
             files(reference.path()),
             files(resumed.path()),

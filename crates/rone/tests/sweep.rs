@@ -1,7 +1,7 @@
 //! Sweeps end to end: expansion, parallel runs, resumption after an interruption with
 //! the same results as an uninterrupted sweep, and bad sweep files.
 
-use rone::sweep::{Shard, SlurmArray, Sweep, SweepError, slurm_script};
+use rone::sweep::{Shard, SlurmArray, Sweep, SweepError, SweepOptions, slurm_script};
 use std::path::Path;
 
 const SWEEP: &str = r#"
@@ -198,7 +198,11 @@ fn shards_run_at_once_write_the_unsharded_sweep() {
                 let (sweep, out) = (&sweep, &out);
                 scope.spawn(move || {
                     let shard = format!("{k}/3").parse().unwrap();
-                    sweep.run_shard(out, 1, shard, None).unwrap()
+                    let options = SweepOptions {
+                        shard,
+                        ..SweepOptions::default()
+                    };
+                    sweep.run_shard(out, &options).unwrap()
                 })
             })
             .collect();
@@ -229,9 +233,11 @@ fn shards_run_at_once_write_the_unsharded_sweep() {
         );
     }
     // Run again, each shard skips its own; the whole sweep skips them all.
-    let again = sweep
-        .run_shard(&out, 1, "2/3".parse().unwrap(), None)
-        .unwrap();
+    let options = SweepOptions {
+        shard: "2/3".parse().unwrap(),
+        ..SweepOptions::default()
+    };
+    let again = sweep.run_shard(&out, &options).unwrap();
     assert_eq!((again.runs, again.skipped, again.ran), (1, 1, 0));
     assert_eq!(sweep.run(&out, 2).unwrap().skipped, 4);
 }
@@ -308,7 +314,7 @@ fn a_batch_script_of_the_users_is_never_overwritten() {
     );
     std::fs::write(&path, "#!/bin/sh\n# my own\n").unwrap();
     let e = sweep.write_slurm_script(&array).unwrap_err();
-    assert!(matches!(e, SweepError::NotOurs(_)), "{e}");
+    assert!(matches!(e, SweepError::Write(_)), "{e}");
     assert_eq!(
         std::fs::read_to_string(&path).unwrap(),
         "#!/bin/sh\n# my own\n"

@@ -14,6 +14,7 @@
 use super::{ConfigError, deserialize_section, parse_value, take_name};
 use crate::neat::genome::{GenomeParams, WeightScheme};
 use crate::neat::population::{Neat, NeatParams};
+use crate::net::NetworkSpec;
 use crate::optim::restarts::Start;
 use crate::optim::{
     Cmaes, CmaesParams, Mutation, OpenAiEs, OpenAiEsParams, Optimizer, RestartParams,
@@ -407,8 +408,28 @@ impl Check<'_> {
 }
 
 impl AlgorithmConfig {
-    /// Validates the section and resolves its defaults for dimension `d`.
+    /// Validates the section and resolves its defaults for dimension `d`; a generation of
+    /// more than [`NetworkSpec::MAX_PARAMETERS`] numbers (λ·d) is refused.
     pub fn resolve(&self, d: usize, origin: &str) -> Result<Algorithm, ConfigError> {
+        let algorithm = self.resolve_defaults(d, origin)?;
+        let lambda = algorithm.candidates_per_generation();
+        if lambda.saturating_mul(d) > NetworkSpec::MAX_PARAMETERS {
+            return Err(ConfigError::invalid(
+                origin,
+                "algorithm.population",
+                &lambda,
+                &format!(
+                    "fewer candidates or parameters: {lambda} candidates of {d} parameters are \
+                     more than {} numbers a generation",
+                    NetworkSpec::MAX_PARAMETERS
+                ),
+            ));
+        }
+        Ok(algorithm)
+    }
+
+    /// [`AlgorithmConfig::resolve`] without the check of a generation's size.
+    fn resolve_defaults(&self, d: usize, origin: &str) -> Result<Algorithm, ConfigError> {
         let check = Check { origin };
         if matches!(self, AlgorithmConfig::Xnes(_) | AlgorithmConfig::Cmaes(_))
             && d > MAX_FULL_COVARIANCE

@@ -61,8 +61,13 @@ impl Default for MethodConfig {
     }
 }
 
-/// The most episodes `method.nee`, `method.nve` and `method.test_episodes` may be.
-const MAX_EPISODES: i64 = 1_000_000;
+/// The most episodes `method.nee`, `method.nve` and `method.test_episodes` may be, and
+/// `rone eval --episodes`.
+pub const MAX_EPISODES: i64 = 1_000_000;
+
+/// The most episodes one generation may hold (λ·NEE, and λ·NVE when the last
+/// generation is post-evaluated): a score matrix of 800 MB.
+pub const MAX_GENERATION_EPISODES: u64 = 100_000_000;
 
 impl MethodConfig {
     /// Checks every value, but not that the budget holds a generation (see
@@ -111,6 +116,22 @@ impl MethodConfig {
 
     /// Checks that the budget holds at least one generation of `lambda` candidates.
     pub(super) fn check_budget(&self, lambda: usize, origin: &str) -> Result<(), ConfigError> {
+        let per_candidate = match self.post_evaluation {
+            PostEvaluation::Best => self.nee,
+            PostEvaluation::LastGeneration => self.nee.max(self.nve),
+        };
+        let matrix = (lambda as u64).saturating_mul(per_candidate as u64);
+        if matrix > MAX_GENERATION_EPISODES {
+            return Err(ConfigError::invalid(
+                origin,
+                "method.nee",
+                &self.nee,
+                &format!(
+                    "fewer episodes a generation: {lambda} candidates × {per_candidate} \
+                     episodes are more than the {MAX_GENERATION_EPISODES} one generation may hold"
+                ),
+            ));
+        }
         let (generation, formula) = match self.post_evaluation {
             PostEvaluation::Best => (
                 lambda * self.nee as usize + self.nve as usize,

@@ -24,7 +24,7 @@ pub use algorithm::{
     XnesConfig,
 };
 pub use controller::ControllerConfig;
-pub use method::{MethodConfig, PostEvaluation};
+pub use method::{MAX_EPISODES, MethodConfig, PostEvaluation};
 pub use problem::ProblemConfig;
 pub use run::{CHECKPOINT_EVERY, CHECKPOINT_SECONDS, RunConfig};
 pub(crate) use schema::{
@@ -33,7 +33,6 @@ pub(crate) use schema::{
 pub(crate) use set::parse_value;
 
 use crate::aggregation::Aggregation;
-use crate::net::NetworkSpec;
 use crate::search::{AnySearch, Encoding, NeatSpec};
 use crate::seed::stream;
 use crate::variation::Sampling;
@@ -215,21 +214,6 @@ impl ExperimentFile {
             (Some(controller), Encoding::Network(network), algorithm)
         };
         let lambda = algorithm.candidates_per_generation();
-        if let Encoding::Network(spec) = &encoding
-            && lambda.saturating_mul(spec.parameter_count()) > NetworkSpec::MAX_PARAMETERS
-        {
-            return Err(ConfigError::invalid(
-                origin,
-                "algorithm.population",
-                &lambda,
-                &format!(
-                    "fewer candidates: {lambda} candidates of {} parameters are more than {} \
-                     numbers a generation",
-                    spec.parameter_count(),
-                    NetworkSpec::MAX_PARAMETERS
-                ),
-            ));
-        }
         m.check_budget(lambda, origin)?;
         let threads = self.run.resolved_threads();
         let file = ExperimentFile {

@@ -46,6 +46,17 @@ impl RunConfig {
         if self.threads < 0 {
             return invalid("run.threads", &self.threads, "0 (one per core) or more");
         }
+        if let Err(e) = crate::eval::threads_or_cores(self.threads as usize) {
+            return invalid(
+                "run.threads",
+                &self.threads,
+                &format!(
+                    "at most {} (four for each of this machine's {} cores), or 0 for one per \
+                     core; when resuming a run of a larger machine, give --threads",
+                    e.max, e.cores
+                ),
+            );
+        }
         if self.seed > i64::MAX as u64 {
             return invalid(
                 "run.seed",
@@ -71,8 +82,9 @@ impl RunConfig {
         Ok(())
     }
 
-    /// The evaluation threads: `threads`, or one per core for 0.
+    /// The evaluation threads: `threads`, or one per core for 0 (checked by
+    /// [`RunConfig::validate`]).
     pub(super) fn resolved_threads(&self) -> usize {
-        crate::eval::threads_or_cores(self.threads as usize)
+        crate::eval::threads_or_cores(self.threads as usize).unwrap_or_else(|e| e.max)
     }
 }
