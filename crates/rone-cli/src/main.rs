@@ -319,7 +319,7 @@ struct RunArgs {
 /// EX_TEMPFAIL of sysexits.h, "try again later", since resuming finishes it.
 const STOPPED: u8 = 75;
 
-/// A flag that SIGINT and SIGTERM set, so that a run stops at the end of its generation
+/// A flag that SIGINT, SIGTERM and SIGHUP set, so that a run stops at the end of its generation
 /// with a checkpoint; a second signal ends the process at once (exit status 128 + the
 /// signal's number) or, if it is writing a file, as soon as the file is whole, which
 /// leaves the last checkpoint valid and no temporary behind. A thread says on the
@@ -334,12 +334,13 @@ static FINISHING: AtomicBool = AtomicBool::new(false);
 
 /// [`stop_on_signals`], saying on the terminal what the stop will do if `say`.
 fn stop_flag(say: bool) -> Result<&'static AtomicBool> {
-    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
     static STOP: AtomicBool = AtomicBool::new(false);
     // Registered once: a second handler would end the process on the first signal.
     static REGISTERED: std::sync::OnceLock<std::io::Result<()>> = std::sync::OnceLock::new();
     let registered = REGISTERED.get_or_init(|| {
-        for signal in [SIGINT, SIGTERM] {
+        // SIGHUP: the terminal of an interactive run was closed.
+        for signal in [SIGINT, SIGTERM, SIGHUP] {
             let handler = move || {
                 if STOP.swap(true, Ordering::SeqCst) {
                     rone::files::exit_after_writes(128 + signal);
@@ -589,7 +590,8 @@ fn functions_command(args: FunctionsArgs) -> Result<()> {
         "--x0 must be a finite number"
     );
     let mut settings = args.settings;
-    settings.extend(args.sigma0.map(|s| format!("sigma0={s}")));
+    // `{:?}` writes a float as TOML reads it (1e308, not 309 digits).
+    settings.extend(args.sigma0.map(|s| format!("sigma0={s:?}")));
     let origin = "the command line";
     let algorithm = AlgorithmConfig::from_settings(&args.algorithm, &settings, origin)?
         .resolve(args.dim, origin)?;
@@ -905,7 +907,7 @@ fn emit(text: &str) -> Result<()> {
     use std::io::Write as _;
     match writeln!(std::io::stdout().lock(), "{text}") {
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
-        other => Ok(other?),
+        other => other.map_err(|e| anyhow::anyhow!("cannot write to standard output: {e}")),
     }
 }
 

@@ -543,6 +543,14 @@ pub fn reproduce(
             "--scale must be a positive number (1.0 = the paper's budget)".into(),
         ));
     }
+    if study.budget() * scale > 1e15 {
+        return Err(ReproduceError::Invalid(format!(
+            "--scale {scale}: a budget of {:e} episodes a run; at most 10¹⁵ (the paper's \
+             is {:e})",
+            study.budget() * scale,
+            study.budget()
+        )));
+    }
     let replications = options.replications.unwrap_or(study.replications());
     if replications < 1 {
         return Err(ReproduceError::Invalid(

@@ -352,7 +352,7 @@ pub fn write_atomically(path: &Path, bytes: &[u8], kind: &FileKind) -> Result<()
     };
     let tmp = temporary(path);
     remove_stale_temporary(&tmp, kind)?;
-    let mut file = std::fs::File::create_new(&tmp).map_err(io(&tmp))?;
+    let mut file = std::fs::File::create_new(&tmp).map_err(io(path))?;
     let written = (|| {
         file.write_all(bytes)?;
         crash_point("written");
