@@ -104,6 +104,10 @@ enum Command {
         /// method.frequency); default: every pair.
         #[arg(long, value_name = "KEY")]
         compare: Option<String>,
+        /// A run folder that holds a run of another experiment is moved aside (to
+        /// NAME.foreign) and the run run again; without it, the study stops and names it.
+        #[arg(long)]
+        redo_foreign: bool,
     },
     /// Watch an episode of a saved controller: writes one self-contained HTML page that
     /// animates it (the swarm in its arena, or the cart and poles), with play, pause,
@@ -885,6 +889,7 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
             out,
             jobs,
             compare,
+            redo_foreign,
         } => reproduce_command(&Reproduction {
             study,
             scale,
@@ -892,6 +897,7 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
             out,
             jobs,
             compare,
+            redo_foreign,
         }),
     };
     if stoppable {

@@ -62,8 +62,9 @@ def test_cartpole_balances_on_fresh_conditions_and_workers_do_not_change_the_run
     assert (one.summary["threads"], two.summary["threads"]) == (1, 2)
     assert folder_files(one.folder) == folder_files(two.folder)
     assert sorted(p.name for p in one.folder.iterdir()) == [
-        "best.json", "config.toml", "generations.csv", "summary.json"
+        "best.json", "config.toml", "generations.csv", "rone.lock", "summary.json"
     ]
+    assert (one.folder / "rone.lock").read_text() == "rone-lock/1\n"
     problem = one.config["problem"]
     assert problem["name"] == "external" and problem["environment"] == "CartPole-v1"
     assert [p["name"] for p in problem["parameters"]] == ["length", "masspole"]

@@ -17,8 +17,9 @@
 //! measured tests.
 //!
 //! A run counts only if its `summary.json` reads back as a finished run's summary with
-//! the seed the manifest gives it; every other run is listed as missing, never mixed
-//! into the statistics.
+//! the seed the manifest gives it, and its `generations.csv` ends with the generation
+//! the summary counts last; every other run is listed as missing, never mixed into the
+//! statistics.
 
 use crate::figures::{
     BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, write_figure,
@@ -29,7 +30,7 @@ use rone::files::{
     FileKind, RESULT_LIMIT, ReadError, WriteError, check_writable, read_text, write_atomically,
 };
 use rone::run::GenerationRecord;
-use rone::sweep::{Manifest, SweepError, lock_sweep_folder};
+use rone::sweep::{Manifest, SweepError, check_records, lock_sweep_folder};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -349,6 +350,9 @@ fn finished_run(folder: &Path, seed: u64) -> Option<Finished> {
         .filter(|p| p.is_finite())?;
     let found = summary["best_evaluations"].as_f64()?;
     let used = summary["evaluations"].as_f64().filter(|&u| u > 0.0)?;
+    // A summary whose generations.csv does not end with its last generation is a
+    // damaged run's: missing, not counted.
+    check_records(folder).ok()?;
     whole.then(|| Finished {
         performance,
         test: summary["test"]["mean"].as_f64(),

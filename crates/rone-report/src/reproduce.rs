@@ -461,6 +461,9 @@ pub struct Reproduction {
     pub jobs: usize,
     /// Compare only the cells that differ in this key alone; `None`: every pair.
     pub compare: Option<String>,
+    /// Move a run folder of another experiment aside and run it again
+    /// ([`SweepOptions::redo_foreign`]).
+    pub redo_foreign: bool,
 }
 
 /// A study reproduced: where, what the sweep did, and its report.
@@ -609,6 +612,7 @@ pub fn reproduce(
     let running = SweepOptions {
         jobs,
         stop,
+        redo_foreign: options.redo_foreign,
         ..SweepOptions::default()
     };
     let done = sweep.run_shard(&out, &running)?;

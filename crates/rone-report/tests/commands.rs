@@ -17,6 +17,7 @@ fn a_study_is_reproduced_into_its_folder_once() {
         out: Some(dir.path().join("figs")),
         jobs: 2,
         compare: None,
+        redo_foreign: false,
     };
     let done = reproduce(&options, None).unwrap();
     assert_eq!((done.sweep.runs, done.sweep.skipped), (5, 0));
@@ -65,6 +66,7 @@ fn a_study_never_overwrites_a_file_it_did_not_write() {
         out: Some(out.clone()),
         jobs: 1,
         compare: None,
+        redo_foreign: false,
     };
     let e = reproduce(&options, None).unwrap_err();
     assert!(

@@ -179,6 +179,22 @@ pub fn read_head(path: &Path, kind: &'static str, n: u64) -> Result<(Vec<u8>, u6
     Ok((head, size))
 }
 
+/// The last `n` bytes (or all, of a shorter file) of the regular file at `path`.
+pub fn read_tail(path: &Path, kind: &'static str, n: u64) -> Result<Vec<u8>, ReadError> {
+    use std::io::Seek;
+    let mut file = open_regular(path, kind)?;
+    let io = |source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let size = file.metadata().map_err(io)?.len();
+    file.seek(std::io::SeekFrom::Start(size.saturating_sub(n)))
+        .map_err(io)?;
+    let mut tail = Vec::with_capacity(n.min(size) as usize);
+    file.take(n).read_to_end(&mut tail).map_err(io)?;
+    Ok(tail)
+}
+
 /// The text of the `kind` of file at `path`, if it holds at most `limit` bytes of UTF-8.
 pub fn read_text(path: &Path, kind: &'static str, limit: u64) -> Result<String, ReadError> {
     let bytes = read_bytes(path, kind, limit)?;
@@ -199,6 +215,9 @@ pub struct FileKind {
     /// What the file is, with its article ("a controller file"), for messages.
     pub what: &'static str,
     mark: Mark,
+    /// Whether an empty file is one of this kind: one rone creates and then fills,
+    /// which another process may see empty for a moment.
+    may_be_empty: bool,
 }
 
 /// How a [`FileKind`] is recognised.
@@ -218,6 +237,16 @@ impl FileKind {
         FileKind {
             what,
             mark: Mark::Prefix(prefix),
+            may_be_empty: false,
+        }
+    }
+
+    /// This kind, an empty file counting as one of it (a file rone creates and then
+    /// fills: another process may see it empty for a moment).
+    pub const fn or_empty(self) -> Self {
+        FileKind {
+            may_be_empty: true,
+            ..self
         }
     }
 
@@ -226,6 +255,7 @@ impl FileKind {
         FileKind {
             what,
             mark: Mark::Check(check),
+            may_be_empty: false,
         }
     }
 
@@ -234,11 +264,15 @@ impl FileKind {
         FileKind {
             what,
             mark: Mark::None,
+            may_be_empty: false,
         }
     }
 
     /// Whether a file whose first bytes are `head` is one of this kind that rone wrote.
     pub fn is_ours(&self, head: &[u8]) -> bool {
+        if head.is_empty() && self.may_be_empty {
+            return true;
+        }
         match self.mark {
             Mark::Prefix(prefix) => head.starts_with(prefix.as_bytes()),
             Mark::Check(check) => check(head),
@@ -545,8 +579,9 @@ pub const LOCK_FILE: &str = "rone.lock";
 /// The first line of a lock file.
 const LOCK_MARK: &str = "rone-lock/1\n";
 
-/// What a lock file is.
-pub const LOCK_KIND: FileKind = FileKind::starting_with("a lock file", LOCK_MARK);
+/// What a lock file is (empty while the process that made it has yet to write its
+/// first line).
+pub const LOCK_KIND: FileKind = FileKind::starting_with("a lock file", LOCK_MARK).or_empty();
 
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]

@@ -47,8 +47,7 @@ pub use crate::aggregation::ScoreSummary;
 use crate::aggregation::mean;
 use crate::checkpoint::{Best, Checkpoint, CheckpointError, LastGeneration, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, PostEvaluation};
-use crate::controller::CONTROLLER_KIND;
-use crate::controller::{ControllerBody, ControllerFile, FORMAT};
+use crate::controller::{CONTROLLER_KIND, ControllerBody, ControllerFile, FORMAT};
 use crate::eval::{Episodes, EvaluationError, Evaluator};
 use crate::files::{
     CONFIG_LIMIT, ReadError, TABLE_LIMIT, WriteError, create_new, read_text, sync_folder,

@@ -19,8 +19,8 @@
 use crate::checkpoint::CHECKPOINT_KIND;
 use crate::controller::CONTROLLER_KIND;
 use crate::files::{
-    FileKind, FolderLock, LOCK_FILE, LOCK_KIND, LockError, MARK_BYTES, RESULT_LIMIT, WriteError,
-    create_folder, read_head, read_text, same_file, sync_folder,
+    FileKind, FolderLock, LOCK_FILE, LOCK_KIND, LockError, MARK_BYTES, RESULT_LIMIT, ReadError,
+    WriteError, create_folder, read_head, read_text, same_file, sync_folder,
 };
 use std::path::{Path, PathBuf};
 
@@ -47,8 +47,9 @@ fn is_resolved_experiment(head: &[u8]) -> bool {
     lines.next() == Some("[problem]") && lines.next().is_some_and(|l| l.starts_with("name = "))
 }
 
-/// A run's `generations.csv`.
-pub const RECORDS_KIND: FileKind = FileKind::starting_with("a generations.csv", CSV_HEADER);
+/// A run's `generations.csv` (empty for the moment between its creation and its header).
+pub const RECORDS_KIND: FileKind =
+    FileKind::starting_with("a generations.csv", CSV_HEADER).or_empty();
 
 /// A run's `summary.json`.
 pub const SUMMARY_KIND: FileKind =
@@ -167,11 +168,21 @@ pub fn run_folder_files(folder: &Path) -> Result<Vec<PathBuf>, FolderError> {
             )));
         };
         if let Some(file_kind) = file_kind {
-            let (head, size) = read_head(&entry.path(), file_kind.what, MARK_BYTES)
-                .map_err(|_| not_rone(format!("the file {shown:?}, which cannot be read")))?;
-            // An empty lock file is one a killed process made before it wrote its mark.
-            let fresh_lock = size == 0 && std::ptr::eq(file_kind, &LOCK_KIND);
-            if !fresh_lock && !file_kind.is_ours(&head) {
+            let head = match read_head(&entry.path(), file_kind.what, MARK_BYTES) {
+                Ok((head, _)) => head,
+                // Removed meanwhile, by the process that works in the folder.
+                Err(ReadError::Io { source, .. })
+                    if source.kind() == std::io::ErrorKind::NotFound =>
+                {
+                    continue;
+                }
+                Err(_) => {
+                    return Err(not_rone(format!(
+                        "the file {shown:?}, which cannot be read"
+                    )));
+                }
+            };
+            if !file_kind.is_ours(&head) {
                 return Err(not_rone(format!(
                     "the file {shown:?}, which is not {} rone wrote",
                     file_kind.what

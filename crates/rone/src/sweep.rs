@@ -68,7 +68,7 @@ use crate::checkpoint::{Checkpoint, differences, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, describe_toml_error};
 use crate::files::{
     CONFIG_LIMIT, FileKind, FolderLock, LOCK_FILE, LockError, MANIFEST_LIMIT, RESULT_LIMIT,
-    ReadError, TABLE_LIMIT, WriteError, is_publish_temporary, publish_once, read_bytes, read_text,
+    ReadError, WriteError, is_publish_temporary, publish_once, read_tail, read_text,
     write_atomically,
 };
 use crate::run::{Control, RunError, run_with};
@@ -816,8 +816,8 @@ fn differs(config: &Path, experiment: &Experiment) -> Option<String> {
 }
 
 /// Checks that a finished run's `generations.csv` holds the generations its
-/// `summary.json` counts.
-fn check_records(folder: &Path) -> Result<(), SweepError> {
+/// `summary.json` counts: its last row is whole and is the last generation's.
+pub fn check_records(folder: &Path) -> Result<(), SweepError> {
     let damaged = |why: String| SweepError::Damaged {
         folder: folder.to_path_buf(),
         why,
@@ -827,17 +827,24 @@ fn check_records(folder: &Path) -> Result<(), SweepError> {
         .ok()
         .and_then(|v| v["generations"].as_u64())
         .ok_or_else(|| damaged("its summary.json counts no generations".into()))?;
-    let csv = read_bytes(
-        &folder.join("generations.csv"),
-        "a generations.csv",
-        TABLE_LIMIT,
-    )?;
-    let rows = csv.iter().filter(|&&b| b == b'\n').count() as u64;
-    if rows != generations + 1 || csv.last() != Some(&b'\n') {
+    let tail = read_tail(&folder.join("generations.csv"), "a generations.csv", 4096)?;
+    let tail = String::from_utf8_lossy(&tail);
+    let last = tail
+        .strip_suffix('\n')
+        .and_then(|rows| rows.rsplit('\n').next())
+        .and_then(|row| row.split(',').next())
+        .map(str::to_string);
+    let expected = generations.checked_sub(1).map(|g| g.to_string());
+    let whole = match &expected {
+        Some(g) => last.as_ref() == Some(g),
+        // No generation: the header alone.
+        None => last.as_deref() == Some("generation"),
+    };
+    if !whole {
         return Err(damaged(format!(
-            "its summary.json counts {generations} generations, but its generations.csv \
-             holds {} rows",
-            rows.saturating_sub(1)
+            "its summary.json counts {generations} generations, but the last row of its \
+             generations.csv is not generation {}",
+            expected.unwrap_or_else(|| "none".into())
         )));
     }
     Ok(())

@@ -320,3 +320,43 @@ fn a_batch_script_of_the_users_is_never_overwritten() {
         "#!/bin/sh\n# my own\n"
     );
 }
+
+/// A finished run whose `generations.csv` was cut short (its summary whole) is a
+/// damaged run: the sweep stops and names it, before any run, and changes nothing;
+/// it never counts it as finished.
+#[test]
+fn a_finished_run_with_cut_records_is_named_damaged_and_left_alone() {
+    let sweep = load(SWEEP).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    sweep.run(out, 2).unwrap();
+    let csv = out.join("c001-r00/generations.csv");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    for kept in [1, 3, rows.lines().count() - 1] {
+        let cut: String = rows.lines().take(kept).map(|l| format!("{l}\n")).collect();
+        std::fs::write(&csv, &cut).unwrap();
+        std::fs::remove_file(out.join("c000-r00/summary.json")).unwrap_or(());
+        let error = sweep.run(out, 2).unwrap_err().to_string();
+        assert!(
+            error.contains("c001-r00") && error.contains("damaged"),
+            "{kept} rows: {error}"
+        );
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), cut);
+        assert!(
+            !out.join("c000-r00/summary.json").exists(),
+            "a run started before the sweep stopped"
+        );
+    }
+    // A row cut in the middle is damage too.
+    std::fs::write(&csv, &rows[..rows.len() - 5]).unwrap();
+    assert!(
+        sweep
+            .run(out, 2)
+            .unwrap_err()
+            .to_string()
+            .contains("damaged")
+    );
+    std::fs::write(&csv, &rows).unwrap();
+    let report = sweep.run(out, 2).unwrap();
+    assert_eq!((report.ran, report.skipped), (1, 3), "{report:?}");
+}
