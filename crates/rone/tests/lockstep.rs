@@ -100,6 +100,10 @@ impl Kernel for Traced<'_> {
     }
 }
 
+// Inlined into the instruction set's entry (`Isa::run_at`), as the library's own
+// kernels are: a generic function that is not inlined there is compiled without the
+// instruction set, and each of its lane operations becomes a call (ten times slower).
+#[inline(always)]
 fn lockstep_traces<S: Simd>(
     simd: S,
     pole: &DoublePole,
@@ -131,11 +135,28 @@ fn check(
     block: usize,
     what: &str,
 ) -> Vec<Trace> {
-    let mut controller = encoding.controller(genotype);
-    let want: Vec<Trace> = starts
-        .iter()
-        .map(|c| scalar_trace(pole, max_steps, controller.as_mut(), start_of(c), |_| {}))
-        .collect();
+    // The scalar episodes (each run twice, see `scalar_trace`) in a share per core.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let want: Vec<Trace> = std::thread::scope(|scope| {
+        let shares: Vec<_> = starts
+            .chunks(starts.len().div_ceil(cores).max(1))
+            .map(|share| {
+                scope.spawn(move || {
+                    let mut controller = encoding.controller(genotype);
+                    share
+                        .iter()
+                        .map(|c| {
+                            scalar_trace(pole, max_steps, controller.as_mut(), start_of(c), |_| {})
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        shares
+            .into_iter()
+            .flat_map(|share| share.join().expect("a scalar share"))
+            .collect()
+    });
     for isa in Isa::available() {
         for (b, starts) in starts.chunks(block).enumerate() {
             let want = &want[b * block..][..starts.len()];
