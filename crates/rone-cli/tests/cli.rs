@@ -4,6 +4,7 @@
 mod common;
 
 use common::{rone, stderr, write_small_grid};
+use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -632,7 +633,8 @@ fn torcs_installed() -> bool {
     match rone::problems::car_racing::Torcs::locate() {
         Ok(_) => true,
         Err(e) if std::env::var("CI").as_deref() != Ok("true") => {
-            eprintln!("SKIPPED: {e}");
+            // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+            let _ = writeln!(std::io::stderr(), "SKIPPED: {e}");
             false
         }
         Err(e) => panic!("TORCS must be installed in CI: {e}"),
@@ -745,7 +747,11 @@ fn chromium() -> Option<&'static str> {
     if Path::new(path).is_file() {
         Some(path)
     } else if std::env::var("CI").as_deref() != Ok("true") {
-        eprintln!("SKIPPED: no Chromium at {path} (apt-get install chromium)");
+        // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: no Chromium at {path} (apt-get install chromium)"
+        );
         None
     } else {
         panic!("Chromium must be installed in CI");

@@ -6,6 +6,7 @@
 mod common;
 
 use common::{rone, stderr, write_small_grid};
+use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -20,7 +21,11 @@ fn cluster() -> bool {
             std::env::var("CI").as_deref() != Ok("true"),
             "no Slurm cluster answers: CI starts one with tools/slurm-one-node"
         );
-        eprintln!("skipped: no Slurm cluster answers (tools/slurm-one-node starts one)");
+        // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: no Slurm cluster answers (tools/slurm-one-node starts one)"
+        );
     }
     up
 }

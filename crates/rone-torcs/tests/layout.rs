@@ -5,6 +5,7 @@
 //! and is skipped, except under CI (`CI=true`), where `.ci/run` fetches the headers.
 
 use rone_torcs::layout::LAYOUT;
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -15,7 +16,11 @@ fn the_offsets_match_the_torcs_headers() {
             std::env::var("CI").as_deref() != Ok("true"),
             "TORCS_HEADERS must name the TORCS 1.3.7 sources' src folder in CI"
         );
-        eprintln!("SKIPPED: TORCS_HEADERS is not set (the TORCS 1.3.7 sources' src folder)");
+        // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: TORCS_HEADERS is not set (the TORCS 1.3.7 sources' src folder)"
+        );
         return;
     };
     let dir = tempfile::tempdir().unwrap();

@@ -9,13 +9,15 @@ use rone::problems::car_racing::{
     CarRacing, CarRacingConfig, Driver, Ending, Gears, OffTrackPenalty, TRACK_LENGTH, Torcs,
     fitness,
 };
+use std::io::Write;
 
 /// TORCS, or none (and why) when it is not installed outside CI.
 fn torcs() -> Option<Torcs> {
     match Torcs::locate() {
         Ok(torcs) => Some(torcs),
         Err(e) if std::env::var("CI").as_deref() != Ok("true") => {
-            eprintln!("SKIPPED: {e}");
+            // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+            let _ = writeln!(std::io::stderr(), "SKIPPED: {e}");
             None
         }
         Err(e) => panic!("TORCS must be installed in CI: {e}"),
