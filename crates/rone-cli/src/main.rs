@@ -19,7 +19,7 @@ use rone::sweep::{Shard, SlurmArray, Sweep, SweepError, SweepOptions};
 use rone_mpi::{Cluster, Transport};
 use rone_report::replay::write_page;
 use rone_report::report::Report;
-use rone_report::reproduce::{Reproduction, Study, reproduce};
+use rone_report::reproduce::{NetworkSetUp, Reproduction, Study, reproduce};
 use rone_report::trace::{LapDriver, trace_lap};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -108,6 +108,12 @@ enum Command {
         /// NAME.foreign) and the run run again; without it, the study stops and names it.
         #[arg(long)]
         redo_foreign: bool,
+        /// The network of every method but NEAT: rone (tanh units, a bias per neuron) or
+        /// paper (logistic units, a bias input, actions centred on 0.5, as
+        /// examples/<problem>-paper-network.toml); the default folder is then
+        /// studies/STUDY-paper-network-scaleSCALE.
+        #[arg(long, default_value = "rone")]
+        network: NetworkSetUp,
     },
     /// Watch an episode of a saved controller: writes one self-contained HTML page that
     /// animates it (the swarm in its arena, or the cart and poles), with play, pause,
@@ -890,6 +896,7 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
             jobs,
             compare,
             redo_foreign,
+            network,
         } => reproduce_command(&Reproduction {
             study,
             scale,
@@ -898,6 +905,7 @@ fn execute(command: Command, ranks: Option<&dyn Transport>) -> Result<Option<u8>
             jobs,
             compare,
             redo_foreign,
+            network,
         }),
     };
     if stoppable {

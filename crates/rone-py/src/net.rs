@@ -9,7 +9,7 @@ use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use rone::body::{ControllerBody, NetworkController};
 use rone::controller::{ControllerError, ControllerFile};
-use rone::net::{Activation, Controller, NetworkKind, NetworkSpec};
+use rone::net::{Controller, NetworkKind, NetworkSpec};
 use std::path::PathBuf;
 
 /// A controller that steps: a fixed network or a NEAT one.
@@ -37,23 +37,24 @@ impl PyNetwork {
     }
 }
 
-/// `name` as an activation, or a ValueError naming `key`.
-fn activation(key: &str, name: &str) -> PyResult<Activation> {
+/// `name` as a value of `key` (an activation or an action mapping), or a ValueError
+/// naming the key and what `allowed` holds.
+fn named<T: serde::de::DeserializeOwned>(key: &str, name: &str, allowed: &str) -> PyResult<T> {
     serde_json::from_value(serde_json::Value::String(name.into())).map_err(|_| {
         PyValueError::new_err(format!(
-            "rone.Network: {key} = {name:?} is not allowed: expected tanh, logistic or linear"
+            "rone.Network: {key} = {name:?} is not allowed: expected {allowed}"
         ))
     })
 }
 
-/// The shape of a fixed network from its parts, checked as an experiment's is.
+/// The shape of a fixed network from its parts, with tanh units, checked as an
+/// experiment's is; `bias_input` as the key `controller.bias_input`.
 fn spec(
     kind: &str,
     inputs: usize,
     hidden: usize,
     outputs: usize,
-    activation_name: &str,
-    output_activation: &str,
+    bias_input: Option<f64>,
 ) -> PyResult<NetworkSpec> {
     let kind: NetworkKind = kind
         .parse()
@@ -68,13 +69,14 @@ fn spec(
             "rone.Network: hidden = 0 is not allowed for a {kind} network: expected at least 1"
         )));
     }
+    if let Some(value) = bias_input.filter(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(format!(
+            "rone.Network: bias_input = {value} is not allowed: expected a finite number"
+        )));
+    }
     let spec = NetworkSpec {
-        kind,
-        inputs,
-        hidden,
-        outputs,
-        activation: activation("activation", activation_name)?,
-        output_activation: activation("output_activation", output_activation)?,
+        bias_input,
+        ..NetworkSpec::new(kind, inputs, hidden, outputs)
     };
     spec.check_size()
         .map_err(|why| PyValueError::new_err(format!("rone.Network: {why}")))?;
@@ -85,9 +87,11 @@ fn spec(
 impl PyNetwork {
     /// A fixed network of `kind` (`feed-forward`, `elman`, `fully-recurrent` or `lstm`)
     /// with `inputs`, `hidden` and `outputs` units over the flat `parameters` (biases
-    /// first, then each receiver's weights, as in a controller file), reset.
+    /// first, then each receiver's weights, as in a controller file), reset. The keyword
+    /// arguments are the `[controller]` keys of the same names.
     #[new]
-    #[pyo3(signature = (kind, inputs, hidden, outputs, parameters, activation = "tanh", output_activation = "tanh"))]
+    #[pyo3(signature = (kind, inputs, hidden, outputs, parameters, activation = "tanh", output_activation = "tanh", bias_input = None, action = "identity"))]
+    #[allow(clippy::too_many_arguments)] // Python's keyword arguments
     fn new(
         kind: &str,
         inputs: usize,
@@ -96,8 +100,16 @@ impl PyNetwork {
         parameters: &Bound<'_, PyAny>,
         activation: &str,
         output_activation: &str,
+        bias_input: Option<f64>,
+        action: &str,
     ) -> PyResult<Self> {
-        let network = spec(kind, inputs, hidden, outputs, activation, output_activation)?;
+        const ACTIVATIONS: &str = "tanh, logistic or linear";
+        let network = NetworkSpec {
+            activation: named("activation", activation, ACTIVATIONS)?,
+            output_activation: named("output_activation", output_activation, ACTIVATIONS)?,
+            action: named("action", action, "identity or centred")?,
+            ..spec(kind, inputs, hidden, outputs, bias_input)?
+        };
         let parameters = float_vector(parameters, "rone.Network: parameters")?;
         check_length(
             &parameters,
@@ -133,14 +145,15 @@ impl PyNetwork {
 
     /// The number of parameters of a fixed network of this shape.
     #[staticmethod]
-    #[pyo3(signature = (kind, inputs, hidden, outputs))]
+    #[pyo3(signature = (kind, inputs, hidden, outputs, bias_input = None))]
     fn parameter_count(
         kind: &str,
         inputs: usize,
         hidden: usize,
         outputs: usize,
+        bias_input: Option<f64>,
     ) -> PyResult<usize> {
-        Ok(spec(kind, inputs, hidden, outputs, "tanh", "tanh")?.parameter_count())
+        Ok(spec(kind, inputs, hidden, outputs, bias_input)?.parameter_count())
     }
 
     /// Sets the state to its start, as at the beginning of an episode.

@@ -90,6 +90,27 @@ def test_a_network_steps_as_its_documented_layout_says(kind, inputs, hidden, out
             np.testing.assert_allclose(network.step(x), reference.step(x), rtol=1e-12, atol=1e-14)
 
 
+def test_the_papers_units_step_as_the_lab_code_computes_them():
+    # 3-10-1 fully recurrent, logistic, a bias input of 0.5, the action centred: every
+    # neuron's weights over (x1, x2, x3, 0.5, the 11 activations of the step before).
+    assert rone.Network.parameter_count("fully-recurrent", 3, 10, 1, bias_input=0.5) == 165
+    rng = np.random.default_rng(7)
+    w = rng.uniform(-3, 3, (11, 15))
+    network = rone.Network(
+        "fully-recurrent", 3, 10, 1, w.ravel(), activation="logistic",
+        output_activation="logistic", bias_input=0.5, action="centred",
+    )
+    act = np.zeros(11)
+    for _ in range(30):
+        x = rng.uniform(-1, 1, 3)
+        act = 1.0 / (1.0 + np.exp(-(w @ np.concatenate([x, [0.5], act]))))
+        np.testing.assert_allclose(network.step(x), 2.0 * (act[10:] - 0.5), rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="action = \"centered\" is not allowed: expected identity or centred"):
+        rone.Network("feed-forward", 1, 1, 1, np.zeros(4), action="centered")
+    with pytest.raises(ValueError, match="bias_input = inf is not allowed"):
+        rone.Network("feed-forward", 1, 1, 1, np.zeros(3), bias_input=np.inf)
+
+
 def test_a_network_is_refused_with_a_clear_error():
     with pytest.raises(ValueError, match="parameters of a fully-recurrent 3-10-1 network has 3 entries, expected 165"):
         rone.Network("fully-recurrent", 3, 10, 1, [0.0, 0.0, 0.0])

@@ -376,13 +376,17 @@ impl Study {
 
     /// The sweep file of the study with the budget scaled by `scale` and `replications`
     /// runs per cell: every cell of the paper's table, row by row.
-    pub fn sweep(self, scale: f64, replications: usize) -> String {
+    pub fn sweep(self, scale: f64, replications: usize, network: NetworkSetUp) -> String {
         let budget = (self.budget() * scale).round() as u64;
         let experiment = self.base_experiment().map_or(String::new(), |(name, _)| {
             format!("experiment = {name:?}\n")
         });
+        let with = match network {
+            NetworkSetUp::Rone => "",
+            NetworkSetUp::Paper => ", with the paper's network",
+        };
         let mut text = format!(
-            "# rone reproduce {study}: the paper's {title} at {scale} of its budget.\n\
+            "# rone reproduce {study}: the paper's {title} at {scale} of its budget{with}.\n\
              {experiment}replications = {replications}\nseed = 1\n\n[set]\n\
              \"method.budget\" = {budget}\n",
             study = self.name(),
@@ -398,9 +402,16 @@ impl Study {
         for (_, entries) in self.paper().rows {
             for entry in entries {
                 text.push_str("\n[[cells]]\n");
+                let neat = entry.settings.contains(&cell("neat", "", "")[0]);
+                let network = if neat {
+                    Vec::new()
+                } else {
+                    network.settings(self)
+                };
                 entry
                     .settings
                     .iter()
+                    .chain(&network)
                     .for_each(|s| text.push_str(&quoted(s)));
             }
         }
@@ -446,6 +457,49 @@ impl std::str::FromStr for Study {
     }
 }
 
+/// The network of a study's methods other than NEAT (`rone reproduce --network`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NetworkSetUp {
+    /// rone's default network: tanh units, a bias per neuron, the outputs as actions.
+    #[default]
+    Rone,
+    /// The paper's: logistic units, a bias input (0.5, as in the lab's double pole; 1.0
+    /// for the swarm, as in its robot simulator) and the actions centred on ½
+    /// (`examples/<problem>-paper-network.toml`).
+    Paper,
+}
+
+impl NetworkSetUp {
+    /// Every set-up by name.
+    pub const ALL: [(&'static str, NetworkSetUp); 2] =
+        [("rone", NetworkSetUp::Rone), ("paper", NetworkSetUp::Paper)];
+
+    /// The `[controller]` settings of this set-up in `study`, as `key=value`.
+    pub fn settings(self, study: Study) -> Vec<String> {
+        match self {
+            NetworkSetUp::Rone => Vec::new(),
+            NetworkSetUp::Paper => {
+                let bias = if study == Study::Swarm { "1.0" } else { "0.5" };
+                vec![
+                    "controller.activation=\"logistic\"".into(),
+                    "controller.output_activation=\"logistic\"".into(),
+                    format!("controller.bias_input={bias}"),
+                    "controller.action=\"centred\"".into(),
+                ]
+            }
+        }
+    }
+}
+
+impl std::str::FromStr for NetworkSetUp {
+    type Err = String;
+
+    fn from_str(name: &str) -> Result<Self, String> {
+        rone::config::from_name("network", &NetworkSetUp::ALL, name)
+    }
+}
+
 /// What to reproduce and how much of it (`rone reproduce`'s options).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Reproduction {
@@ -464,6 +518,8 @@ pub struct Reproduction {
     /// Move a run folder of another experiment aside and run it again
     /// ([`SweepOptions::redo_foreign`]).
     pub redo_foreign: bool,
+    /// The network of the methods other than NEAT.
+    pub network: NetworkSetUp,
 }
 
 /// A study reproduced: where, what the sweep did, and its report.
@@ -560,13 +616,16 @@ pub fn reproduce(
             "--replications must be at least 1".into(),
         ));
     }
-    let out = options
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("studies").join(format!("{}-scale{scale}", study.name())));
+    let out = options.out.clone().unwrap_or_else(|| {
+        let network = match options.network {
+            NetworkSetUp::Rone => "",
+            NetworkSetUp::Paper => "-paper-network",
+        };
+        PathBuf::from("studies").join(format!("{}{network}-scale{scale}", study.name()))
+    });
     let jobs =
         threads_or_cores(jobs).map_err(|e| ReproduceError::Invalid(format!("--jobs: {e}")))?;
-    let text = study.sweep(scale, replications);
+    let text = study.sweep(scale, replications, options.network);
     let sweep_path = out.join("sweep.toml");
     let study_path = out.join("study.json");
     // Every file the study writes is checked before the first is written.
@@ -595,9 +654,12 @@ pub fn reproduce(
     }
     let sweep = Sweep::load(&text, &sweep_path)?;
     sweep.prepare(&out)?;
-    let description = serde_json::json!({
+    let mut description = serde_json::json!({
         "study": study, "scale": scale, "replications": replications
     });
+    if options.network != NetworkSetUp::Rone {
+        description["network"] = serde_json::json!(options.network);
+    }
     {
         let _lock = lock_sweep_folder(&out)?;
         write_atomically(&sweep_path, text.as_bytes(), &SWEEP_FILE_KIND)?;
@@ -701,8 +763,55 @@ mod tests {
     use std::path::Path;
 
     #[test]
+    fn the_papers_network_is_the_example_files_and_leaves_neat_alone() {
+        use rone::config::Experiment;
+        use rone::net::{ActionMap, Activation, NetworkSpec};
+        let units = |spec: &NetworkSpec| {
+            (
+                spec.activation,
+                spec.output_activation,
+                spec.bias_input,
+                spec.action,
+            )
+        };
+        let text = Study::Table1.sweep(0.5, 1, NetworkSetUp::Paper);
+        assert!(text.starts_with("# rone reproduce table1: "), "{text}");
+        let sweep = Sweep::load(&text, Path::new("t1.toml")).unwrap();
+        let paper = (
+            Activation::Logistic,
+            Activation::Logistic,
+            Some(0.5),
+            ActionMap::Centred,
+        );
+        for (run, e) in &sweep.runs {
+            match e.encoding.network() {
+                Some(spec) => assert_eq!(units(spec), paper, "{}", run.name),
+                None => assert!(run.settings.contains(&"algorithm.name=\"neat\"".into())),
+            }
+        }
+        let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+        for (study, problem) in [
+            (Study::Table1, "dpole"),
+            (Study::Car, "car"),
+            (Study::Swarm, "swarm"),
+        ] {
+            let path = examples.join(format!("{problem}-paper-network.toml"));
+            let text = std::fs::read_to_string(&path).unwrap();
+            let example = Experiment::load(&text, &path.display().to_string(), &[]).unwrap();
+            let settings = NetworkSetUp::Paper.settings(study);
+            let set = Experiment::load(&text, "set", &settings).unwrap();
+            let (example, set) = (example.encoding.network(), set.encoding.network());
+            assert_eq!(example.map(units), set.map(units), "{problem}");
+        }
+    }
+
+    #[test]
     fn the_studies_expand_to_the_papers_settings() {
-        let sweep = Sweep::load(&Study::Table1.sweep(0.5, 3), Path::new("t1.toml")).unwrap();
+        let sweep = Sweep::load(
+            &Study::Table1.sweep(0.5, 3, NetworkSetUp::Rone),
+            Path::new("t1.toml"),
+        )
+        .unwrap();
         assert_eq!(sweep.runs.len(), 5 * 6 * 3);
         for (_, e) in &sweep.runs {
             assert_eq!((e.budget, e.nee, e.nve), (16_000_000, 20, 500));
@@ -714,7 +823,11 @@ mod tests {
             .map(|(_, e)| e.frequency)
             .collect();
         assert_eq!(frequencies, [0.0, 0.01, 0.02, 0.04, 0.1, 1.0]);
-        let sweep = Sweep::load(&Study::Table2.sweep(0.01, 1), Path::new("t2.toml")).unwrap();
+        let sweep = Sweep::load(
+            &Study::Table2.sweep(0.01, 1, NetworkSetUp::Rone),
+            Path::new("t2.toml"),
+        )
+        .unwrap();
         assert_eq!(sweep.runs.len(), 5 * 8);
         assert!(
             sweep
@@ -725,7 +838,11 @@ mod tests {
         let nees: Vec<usize> = sweep.runs[..8].iter().map(|(_, e)| e.nee).collect();
         assert_eq!(nees, [1, 10, 20, 50, 100, 200, 500, 1000]);
         // The figures: each method's best combination, in the paper's row order.
-        let sweep = Sweep::load(&Study::Figures.sweep(0.001, 2), Path::new("f.toml")).unwrap();
+        let sweep = Sweep::load(
+            &Study::Figures.sweep(0.001, 2, NetworkSetUp::Rone),
+            Path::new("f.toml"),
+        )
+        .unwrap();
         let cells: Vec<(String, f64, usize, u64)> = sweep
             .runs
             .iter()
@@ -761,7 +878,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (name, base) = Study::Car.base_experiment().unwrap();
         std::fs::write(dir.path().join(name), base).unwrap();
-        let text = Study::Car.sweep(0.01, Study::Car.replications());
+        let text = Study::Car.sweep(0.01, Study::Car.replications(), NetworkSetUp::Rone);
         let sweep = Sweep::load(&text, &dir.path().join("sweep.toml")).unwrap();
         assert_eq!(sweep.runs.len(), 5 * 20);
         for (_, e) in &sweep.runs {
@@ -781,7 +898,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let (name, base) = Study::Swarm.base_experiment().unwrap();
         std::fs::write(dir.path().join(name), base).unwrap();
-        let text = Study::Swarm.sweep(0.01, Study::Swarm.replications());
+        let text = Study::Swarm.sweep(0.01, Study::Swarm.replications(), NetworkSetUp::Rone);
         let sweep = Sweep::load(&text, &dir.path().join("sweep.toml")).unwrap();
         assert_eq!(sweep.runs.len(), 5 * 30);
         for (_, e) in &sweep.runs {

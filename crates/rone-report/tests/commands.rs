@@ -5,7 +5,7 @@
 use rone::config::Experiment;
 use rone::run::run;
 use rone_report::replay::{ReplayError, write_page};
-use rone_report::reproduce::{ReproduceError, Reproduction, Study, reproduce};
+use rone_report::reproduce::{NetworkSetUp, ReproduceError, Reproduction, Study, reproduce};
 
 #[test]
 fn a_study_is_reproduced_into_its_folder_once() {
@@ -18,6 +18,7 @@ fn a_study_is_reproduced_into_its_folder_once() {
         jobs: 2,
         compare: None,
         redo_foreign: false,
+        network: NetworkSetUp::Rone,
     };
     let done = reproduce(&options, None).unwrap();
     assert_eq!((done.sweep.runs, done.sweep.skipped), (5, 0));
@@ -67,6 +68,7 @@ fn a_study_never_overwrites_a_file_it_did_not_write() {
         jobs: 1,
         compare: None,
         redo_foreign: false,
+        network: NetworkSetUp::Rone,
     };
     let e = reproduce(&options, None).unwrap_err();
     assert!(
@@ -123,7 +125,7 @@ fn the_study_sweep_files_in_examples_are_what_reproduce_runs() {
             .join(file);
         assert_eq!(
             std::fs::read_to_string(&path).unwrap(),
-            study.sweep(1.0, study.replications()),
+            study.sweep(1.0, study.replications(), NetworkSetUp::Rone),
             "{file} differs from what rone reproduce writes: regenerate it"
         );
     }

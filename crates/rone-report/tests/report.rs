@@ -140,9 +140,9 @@ fn a_study_folder_is_reported_beside_the_paper() {
 /// names the methods.
 #[test]
 fn the_figures_study_checks_the_papers_findings() {
-    use rone_report::reproduce::Study;
+    use rone_report::reproduce::{NetworkSetUp, Study};
     let dir = tempfile::tempdir().unwrap();
-    let text = Study::Figures.sweep(0.0003, 2).replace(
+    let text = Study::Figures.sweep(0.0003, 2, NetworkSetUp::Rone).replace(
         "\"method.nve\" = 500",
         "\"method.nve\" = 50\n\"method.test_episodes\" = 10",
     );

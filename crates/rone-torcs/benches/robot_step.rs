@@ -4,21 +4,14 @@
 //! `cargo bench -p rone-torcs --bench robot_step`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rone::net::{Activation, Network, NetworkKind, NetworkSpec};
+use rone::net::{Network, NetworkKind, NetworkSpec};
 use rone::seed::stream;
 use rone_torcs::drive::{Sensed, Shape, Turn, commands, gear, inputs};
 use std::hint::black_box;
 
 fn robot_step(c: &mut Criterion) {
     use rand::RngExt;
-    let spec = NetworkSpec {
-        kind: NetworkKind::FullyRecurrent,
-        inputs: 12,
-        hidden: 10,
-        outputs: 2,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    };
+    let spec = NetworkSpec::new(NetworkKind::FullyRecurrent, 12, 10, 2);
     let mut rng = stream(1, "bench", 0);
     let params: Vec<f64> = (0..spec.parameter_count())
         .map(|_| rng.random_range(-1.0..1.0))

@@ -4,7 +4,7 @@
 //! where TORCS is installed by `.ci/run` and a missing TORCS fails.
 
 use rone::controller::{ControllerBody, NetworkController};
-use rone::net::{Activation, NetworkKind, NetworkSpec};
+use rone::net::{NetworkKind, NetworkSpec};
 use rone::problems::car_racing::{
     CarRacing, CarRacingConfig, Driver, Ending, Gears, OffTrackPenalty, TRACK_LENGTH, Torcs,
     fitness,
@@ -37,14 +37,7 @@ fn centre_line_driver() -> ControllerBody {
     parameters.extend(steer);
     parameters.extend(pedal);
     ControllerBody::Network(NetworkController {
-        network: NetworkSpec {
-            kind: NetworkKind::FeedForward,
-            inputs: 12,
-            hidden: 0,
-            outputs: 2,
-            activation: Activation::Tanh,
-            output_activation: Activation::Tanh,
-        },
+        network: NetworkSpec::new(NetworkKind::FeedForward, 12, 0, 2),
         parameters,
     })
 }

@@ -16,7 +16,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rone::eval::Evaluator;
 use rone::lanes::Isa;
-use rone::net::{Activation, Network, NetworkKind, NetworkSpec};
+use rone::net::{Network, NetworkKind, NetworkSpec};
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
 use rone::problems::{Candidate, Problem};
 use rone::search::{Encoding, Genotype};
@@ -52,14 +52,7 @@ fn steps_per_second(c: &mut Criterion) {
     let isas: Vec<&str> = Isa::available().iter().map(|isa| isa.name()).collect();
     println!("vector instruction sets here: {}", isas.join(", "));
     let pole = DoublePole::new(&DoublePoleConfig::default());
-    let spec = NetworkSpec {
-        kind: NetworkKind::FullyRecurrent,
-        inputs: 3,
-        hidden: 10,
-        outputs: 1,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    };
+    let spec = NetworkSpec::new(NetworkKind::FullyRecurrent, 3, 10, 1);
     let evolved: serde_json::Value = serde_json::from_str(EVOLVED).expect("valid bench data");
     let evolved: Vec<f64> =
         serde_json::from_value(evolved["parameters"].clone()).expect("a parameter vector");

@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use rand::RngExt;
-use rone::net::{Activation, Controller, Network, NetworkKind, NetworkSpec};
+use rone::net::{Controller, Network, NetworkKind, NetworkSpec};
 use rone::problems::Problem;
 use rone::problems::swarm::{SwarmConfig, SwarmForaging};
 use rone::seed::stream;
@@ -13,14 +13,7 @@ use std::hint::black_box;
 
 fn episodes(c: &mut Criterion) {
     let problem = SwarmForaging::new(&SwarmConfig::default());
-    let spec = NetworkSpec {
-        kind: NetworkKind::FullyRecurrent,
-        inputs: 15,
-        hidden: 10,
-        outputs: 4,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    };
+    let spec = NetworkSpec::new(NetworkKind::FullyRecurrent, 15, 10, 4);
     let mut rng = stream(1, "bench", 0);
     let params: Vec<f64> = (0..spec.parameter_count())
         .map(|_| rng.random_range(-1.0..1.0))

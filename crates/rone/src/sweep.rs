@@ -73,10 +73,9 @@ use crate::files::{
 };
 use crate::run::{Control, RunError, run_with};
 use crate::run_folder::{FolderError, RunFolder, is_finished, run_folder_files};
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 /// The most runs a sweep may have.
 pub const MAX_RUNS: usize = 100_000;
@@ -140,7 +139,7 @@ pub enum SweepError {
         "{0}: the sweep stopped, its runs in progress with a checkpoint; run the same rone sweep command again to resume"
     )]
     Stopped(PathBuf),
-    /// The thread pool could not be built.
+    /// The threads of the runs could not be started.
     #[error("cannot start {0} parallel runs")]
     Threads(usize),
     /// A file of the sweep folder could not be written.
@@ -668,22 +667,51 @@ impl Sweep {
     ) -> Result<SweepReport, SweepError> {
         self.prepare(out)?;
         let pending = self.pending(out, options.shard, options.redo_foreign)?;
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(options.jobs.max(1))
-            .build()
-            .map_err(|_| SweepError::Threads(options.jobs))?;
-        let outcomes = pool.install(|| {
-            pending
-                .runs
-                .par_iter()
-                .map(|&index| self.run_one(out, index, options.stop))
-                .collect::<Result<Vec<_>, _>>()
-        })?;
+        let outcomes = self.run_in_order(out, &pending.runs, options)?;
         let mut report = pending.report;
         for outcome in outcomes {
-            report.count(outcome);
+            report.count(outcome?);
         }
         Ok(report)
+    }
+
+    /// Runs `runs` on `options.jobs` threads of their own, each taking the next run in
+    /// order when it has finished one (so that at most `jobs` runs are ever in progress,
+    /// whatever a run does with threads), and none after a run has failed; the outcomes
+    /// of the runs taken, in the order of `runs`.
+    fn run_in_order(
+        &self,
+        out: &Path,
+        runs: &[usize],
+        options: &SweepOptions<'_>,
+    ) -> Result<Vec<Result<RunOutcome, SweepError>>, SweepError> {
+        let next = AtomicUsize::new(0);
+        let failed = AtomicBool::new(false);
+        let outcomes = std::sync::Mutex::new(Vec::with_capacity(runs.len()));
+        let work = || {
+            while !failed.load(Ordering::SeqCst) {
+                let position = next.fetch_add(1, Ordering::SeqCst);
+                let Some(&index) = runs.get(position) else {
+                    break;
+                };
+                let outcome = self.run_one(out, index, options.stop);
+                failed.fetch_or(outcome.is_err(), Ordering::SeqCst);
+                let mut outcomes = outcomes.lock().unwrap_or_else(|e| e.into_inner());
+                outcomes.push((position, outcome));
+            }
+        };
+        std::thread::scope(|scope| {
+            for _ in 0..options.jobs.max(1).min(runs.len()) {
+                std::thread::Builder::new()
+                    .name("rone-sweep-run".into())
+                    .spawn_scoped(scope, work)
+                    .map_err(|_| SweepError::Threads(options.jobs))?;
+            }
+            Ok::<(), SweepError>(())
+        })?;
+        let mut outcomes = outcomes.into_inner().unwrap_or_else(|e| e.into_inner());
+        outcomes.sort_by_key(|&(position, _)| position);
+        Ok(outcomes.into_iter().map(|(_, outcome)| outcome).collect())
     }
 
     /// The runs of `shard` still to do in the prepared folder `out` ([`Sweep::prepare`]),

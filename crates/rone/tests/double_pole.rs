@@ -1,7 +1,7 @@
 //! The double pole against the golden trajectories of the authors' own C++ code
 //! (tests/data/dpole_reference.txt), and its episode rules.
 
-use rone::net::{Activation, Network, NetworkKind, NetworkSpec};
+use rone::net::{Network, NetworkKind, NetworkSpec};
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig, State, Variant};
 use rone::problems::{Candidate, Problem};
 use rone::search::{Encoding, Genotype};
@@ -103,14 +103,7 @@ fn matches_the_golden_trajectories() {
 
 /// A network whose output is the constant tanh(b): bias b, every weight 0.
 fn constant_controller(action: f64) -> (NetworkSpec, Vec<f64>) {
-    let spec = NetworkSpec {
-        kind: NetworkKind::FeedForward,
-        inputs: 3,
-        hidden: 1,
-        outputs: 1,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    };
+    let spec = NetworkSpec::new(NetworkKind::FeedForward, 3, 1, 1);
     let mut params = vec![0.0; spec.parameter_count()];
     params[1] = action.atanh();
     (spec, params)

@@ -1,4 +1,4 @@
-//! The lane-wise ports of libm's sincos and tanh against `libm` itself, bit for bit, on
+//! The lane-wise ports of libm's sincos, tanh and exp against `libm` itself, bit for bit, on
 //! every instruction set this processor has, at each of its widths: 10⁷ inputs each over the range episodes
 //! reach (pole angles within ±π/4 and beyond, network net inputs from 10⁻³⁰⁸ to 10³ of
 //! either sign), and the edges (±0, subnormals, the branch thresholds and their
@@ -22,6 +22,7 @@ enum Function {
     Sin,
     Cos,
     Tanh,
+    Exp,
 }
 
 /// Computes `function` of `inputs` lane-wise and returns the first input whose result
@@ -44,12 +45,14 @@ impl Kernel for Compare<'_> {
                 Function::Sin => libm::sincos(x).0,
                 Function::Cos => libm::sincos(x).1,
                 Function::Tanh => libm::tanh(x),
+                Function::Exp => libm::exp(x),
             };
             for (&input, &got) in chunk.iter().zip(got.to_array().as_ref()) {
                 let want = match self.function {
                     Function::Sin => ::libm::sincos(input).0,
                     Function::Cos => ::libm::sincos(input).1,
                     Function::Tanh => ::libm::tanh(input),
+                    Function::Exp => ::libm::exp(input),
                 };
                 if bits(got) != bits(want) {
                     return Some((input, got, want));
@@ -172,4 +175,28 @@ fn tanh_matches_libm() {
     ]));
     inputs.extend(edges());
     check(Function::Tanh, &inputs);
+}
+
+#[test]
+#[allow(clippy::excessive_precision)] // libm's thresholds digit for digit
+fn exp_matches_libm() {
+    // libm's thresholds: 0.5·ln2 and 1.5·ln2 (the reductions), 2^-28 (1 + x below),
+    // 708.39 (the special cases above), 709.78 (overflow), −745.13 (0 below); the
+    // results from 2^-1074 (k = −1075) to near the largest double (k = 1024).
+    let mut inputs = uniform(4 * MILLIONS, 3.0, 7);
+    inputs.extend(uniform(2 * MILLIONS, 800.0, 8));
+    inputs.extend(log_spread(4 * MILLIONS, -310.0, 3.0, 9));
+    inputs.extend(around(&[
+        0x3fd62e42, 0x3ff0a2b2, 0x3e300000, 0x4086232b, 0x7ff00000,
+    ]));
+    for edge in [
+        709.782712893383973096,
+        -708.39641853226410622,
+        -745.13321910194110842,
+    ] {
+        let bits = f64::to_bits(edge);
+        inputs.extend((bits - 4..=bits + 4).map(f64::from_bits));
+    }
+    inputs.extend(edges());
+    check(Function::Exp, &inputs);
 }

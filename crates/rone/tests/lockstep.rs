@@ -184,14 +184,8 @@ fn check(
 }
 
 fn spec(kind: NetworkKind, inputs: usize) -> NetworkSpec {
-    NetworkSpec {
-        kind,
-        inputs,
-        hidden: if kind == NetworkKind::Lstm { 4 } else { 10 },
-        outputs: 1,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    }
+    let hidden = if kind == NetworkKind::Lstm { 4 } else { 10 };
+    NetworkSpec::new(kind, inputs, hidden, 1)
 }
 
 fn random_parameters(count: usize, scale: f64, seed: u64) -> Vec<f64> {
@@ -256,6 +250,37 @@ fn random_and_pathological_controllers_match_the_scalar_episodes() {
                     &what,
                 );
             }
+        }
+    }
+}
+
+/// The paper's units (logistic neurons, a bias input of 0.5, the action centred on ½)
+/// on every kind, random and saturated.
+#[test]
+fn the_papers_units_match_the_scalar_episodes() {
+    let (pole, max_steps) = pole_of(Variant::Extended);
+    let starts = starts(&pole, 40, 2_000);
+    for (k, kind) in KINDS.into_iter().enumerate() {
+        let spec = NetworkSpec {
+            activation: Activation::Logistic,
+            output_activation: Activation::Logistic,
+            bias_input: Some(0.5),
+            action: rone::net::ActionMap::Centred,
+            ..spec(kind, pole.observation_size())
+        };
+        let encoding = Encoding::Network(spec);
+        let n = spec.parameter_count();
+        for (name, scale) in [("random", 4.0), ("saturated", 1000.0)] {
+            let genotype = Genotype::Vector(random_parameters(n, scale, 50 + k as u64));
+            let what = format!("paper's units {kind:?} {name}");
+            check(
+                &pole,
+                max_steps,
+                (&encoding, &genotype),
+                &starts,
+                500,
+                &what,
+            );
         }
     }
 }

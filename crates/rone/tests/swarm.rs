@@ -1,7 +1,7 @@
 //! Swarm foraging through its public interface: starts, determinism, a hand-written
 //! swarm against random ones, and bad world parameters.
 
-use rone::net::{Activation, Controller, Network, NetworkKind, NetworkSpec};
+use rone::net::{Controller, Network, NetworkKind, NetworkSpec};
 use rone::problems::Problem;
 use rone::problems::swarm::{SwarmConfig, SwarmForaging};
 use rone::seed::stream;
@@ -121,14 +121,7 @@ fn episodes_are_deterministic_and_a_hand_written_swarm_forages() {
         hand.push(score);
     }
     // Random networks: the paper's fully recurrent 15-10-4, weights uniform in ±1.
-    let spec = NetworkSpec {
-        kind: NetworkKind::FullyRecurrent,
-        inputs: 15,
-        hidden: 10,
-        outputs: 4,
-        activation: Activation::Tanh,
-        output_activation: Activation::Tanh,
-    };
+    let spec = NetworkSpec::new(NetworkKind::FullyRecurrent, 15, 10, 4);
     let mut random = Vec::new();
     for k in 0..8 {
         use rand::RngExt;

@@ -87,6 +87,33 @@ fn a_sweep_expands_its_grid_and_resumes_to_the_same_results() {
     assert!(error.contains("another sweep"), "{error}");
 }
 
+/// With one job, one run at a time, in order: each run begins (its `config.toml`) after
+/// the one before has ended (its `summary.json`). The optimizers' linear algebra once
+/// ran on rayon's pool, whose waiting thread began the next run meanwhile.
+#[test]
+fn one_job_runs_one_run_at_a_time_in_order() {
+    // The paper's 165 parameters, where faer's decomposition would use its pool.
+    let text = SWEEP
+        .replace("replications = 2", "replications = 3")
+        .replace("\"controller.hidden\" = 3", "\"controller.hidden\" = 10");
+    let sweep = load(&text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    sweep.run(dir.path(), 1).unwrap();
+    let modified = |run: &str, file: &str| {
+        let path = dir.path().join(run).join(file);
+        std::fs::metadata(&path).unwrap().modified().unwrap()
+    };
+    let names: Vec<&str> = sweep.runs.iter().map(|(r, _)| r.name.as_str()).collect();
+    for pair in names.windows(2) {
+        assert!(
+            modified(pair[0], "summary.json") <= modified(pair[1], "config.toml"),
+            "{} began before {} ended",
+            pair[1],
+            pair[0]
+        );
+    }
+}
+
 #[test]
 fn listed_cells_are_crossed_with_the_grid_in_order() {
     let sweep = load(
@@ -359,4 +386,29 @@ fn a_finished_run_with_cut_records_is_named_damaged_and_left_alone() {
     std::fs::write(&csv, &rows).unwrap();
     let report = sweep.run(out, 2).unwrap();
     assert_eq!((report.ran, report.skipped), (1, 3), "{report:?}");
+}
+
+/// The comparison of the two networks in the guide (docs/networks.md): its paper cells
+/// are the example file's network, its other cells rone's default one.
+#[test]
+fn the_networks_study_compares_the_example_networks() {
+    let examples = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let path = examples.join("studies/networks-cmaes.toml");
+    let sweep = Sweep::load(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    assert_eq!(sweep.runs.len(), 30);
+    let network = |file: &str| {
+        let path = examples.join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let e = rone::config::Experiment::load(&text, file, &[]).unwrap();
+        *e.encoding.network().unwrap()
+    };
+    let (paper, rone) = (
+        network("dpole-paper-network.toml"),
+        network("dpole-cmaes.toml"),
+    );
+    for (i, (run, e)) in sweep.runs.iter().enumerate() {
+        let want = if i < 15 { paper } else { rone };
+        assert_eq!(e.encoding.network(), Some(&want), "{}", run.name);
+        assert_eq!((e.budget, e.nee), (8_000_000, 20), "{}", run.name);
+    }
 }

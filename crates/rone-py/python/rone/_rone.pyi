@@ -91,11 +91,17 @@ class Network:
         parameters: npt.ArrayLike,
         activation: str = "tanh",
         output_activation: str = "tanh",
+        bias_input: float | None = None,
+        action: str = "identity",
     ) -> None:
         """kind: feed-forward, elman, fully-recurrent or lstm; parameters: biases first,
-        then each receiver's incoming weights (the layout of a controller file)."""
+        then each receiver's incoming weights (the layout of a controller file);
+        bias_input: no biases and one more input of this constant value (the paper's
+        bias unit); action: identity, or centred (each output a acts as 2(a - 0.5))."""
     @staticmethod
-    def parameter_count(kind: str, inputs: int, hidden: int, outputs: int) -> int: ...
+    def parameter_count(
+        kind: str, inputs: int, hidden: int, outputs: int, bias_input: float | None = None
+    ) -> int: ...
     def reset(self) -> None:
         """Sets every activation to 0, as at the start of an episode."""
     def step(self, observation: npt.ArrayLike) -> npt.NDArray[np.float64]:

@@ -3,7 +3,7 @@
 //! defaults and the checks of its size.
 
 use super::ConfigError;
-use crate::net::{Activation, NetworkKind, NetworkSpec};
+use crate::net::{ActionMap, Activation, NetworkKind, NetworkSpec};
 use serde::{Deserialize, Serialize};
 
 /// The `[controller]` section: the network evolved.
@@ -19,6 +19,15 @@ pub struct ControllerConfig {
     pub activation: Activation,
     /// Output activation: `tanh` (default), `logistic` or `linear`.
     pub output_activation: Activation,
+    /// Left out (default): a bias per hidden and output neuron. A number v: no such
+    /// biases, and one more input of the constant value v (the paper's bias unit; 0.5
+    /// in the lab's double pole).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bias_input: Option<f64>,
+    /// `identity` (default): the actions are the outputs; `centred`: outputs in (0, 1)
+    /// centred on ½, each action 2·(a − ½) (the paper's logistic motor neurons).
+    #[serde(skip_serializing_if = "ActionMap::is_identity")]
+    pub action: ActionMap,
 }
 
 impl ControllerConfig {
@@ -54,6 +63,14 @@ impl ControllerConfig {
                 NetworkSpec::MAX_UNITS
             )));
         }
+        if let Some(value) = self.bias_input.filter(|v| !v.is_finite()) {
+            return Err(ConfigError::Invalid {
+                origin: origin.into(),
+                key: "controller.bias_input".into(),
+                value: value.to_string(),
+                expected: "a finite number, the bias input's constant value".into(),
+            });
+        }
         let spec = NetworkSpec {
             kind: self.kind,
             inputs,
@@ -61,6 +78,8 @@ impl ControllerConfig {
             outputs,
             activation: self.activation,
             output_activation: self.output_activation,
+            bias_input: self.bias_input,
+            action: self.action,
         };
         spec.check_size().map_err(too_large)?;
         Ok(spec)
@@ -74,6 +93,8 @@ impl Default for ControllerConfig {
             hidden: 10,
             activation: Activation::Tanh,
             output_activation: Activation::Tanh,
+            bias_input: None,
+            action: ActionMap::Identity,
         }
     }
 }

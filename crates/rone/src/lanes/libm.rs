@@ -1,7 +1,8 @@
 //! Lane-wise ports of the `libm` crate's (0.2, a port of FreeBSD's msun through musl)
-//! `sincos` and `tanh` (with the `expm1` it calls): the same operations in the same
-//! order, with each branch turned into a selection among lanes, so that every lane gives
-//! exactly the bits `libm` gives (tested against it over 10⁷ inputs each and the edges).
+//! `sincos`, `tanh` (with the `expm1` it calls) and `exp`: the same operations in the
+//! same order, with each branch turned into a selection among lanes, so that every lane
+//! gives exactly the bits `libm` gives (tested against it over 10⁷ inputs each and the
+//! edges).
 //!
 //! libm's branches test the high 32 bits of |x| against constants; for a non-negative
 //! double, comparing the bits as integers orders them as comparing the values does, so
@@ -208,4 +209,45 @@ pub fn tanh<S: LaneOps>(x: Lanes<S>) -> Lanes<S> {
     let t = above_log3_half.select(1.0 - quotient, quotient);
     let t = normal.select(t, x);
     negative.select(-t, t)
+}
+
+// libm's exp.rs (its LN2HI, LN2LO and INVLN2 are expm1's LN2_HI, LN2_LO and INVLN2).
+const P1: f64 = 1.66666666666666019037e-01;
+const P2: f64 = -2.77777777770155933842e-03;
+const P3: f64 = 6.61375632143793436117e-05;
+const P4: f64 = -1.65339022054652515390e-06;
+const P5: f64 = 4.13813679705723846039e-08;
+
+/// e^x of every lane, as `libm::exp`.
+///
+/// libm's k is trunc(x/ln2 ± 0.5) for |x| ≥ 1.5·ln2, ±1 below it and 0 at or below
+/// 0.5·ln2, and as in the port of `expm1` above, one formula for `hi` and `lo` serves
+/// every k. Its `scalbn(y, k)` is y·2^k rounded once (its pre-scalings by powers of two
+/// are exact), here y·2^h·2^(k−h) with h = trunc(k/2): both powers are normal for the k
+/// from −1075 to 1024 that occur, and the first product is exact; k = 0 leaves y as it
+/// is. Lanes of |x| at or
+/// below 2^-28 are 1 + x; NaN stays NaN, above 709.78 is ∞ (libm's x·2^1023), below
+/// −745.13 is 0.
+#[inline(always)]
+pub fn exp<S: LaneOps>(x: Lanes<S>) -> Lanes<S> {
+    let negative = x.is_sign_negative();
+    let ax = x.abs();
+    let reduced = high_word_above(ax, 0x3fd62e42);
+    let far = high_word_at_least(ax, 0x3ff0a2b2);
+    let tiny = !high_word_above(ax, 0x3e300000);
+    let rounded = (INVLN2 * x + negative.select(-0.5, 0.5)).trunc();
+    let k = reduced.select(far.select(rounded, negative.select(-1.0, 1.0)), 0.0);
+    let hi = x - k * LN2_HI;
+    let lo = k * LN2_LO;
+    // libm's x from here on: the reduced argument.
+    let r = hi - lo;
+    let rr = r * r;
+    let c = r - rr * (P1 + rr * (P2 + rr * (P3 + rr * (P4 + rr * P5))));
+    let y = 1.0 + (r * c / (2.0 - c) - lo + hi);
+    let half = (0.5 * k).trunc();
+    let scaled = y * half.pow2() * (k - half).pow2();
+    let result = tiny.select(1.0 + x, scaled);
+    let result = x.gt(709.782712893383973096).select(f64::INFINITY, result);
+    let result = x.lt(-745.13321910194110842).select(0.0, result);
+    x.is_nan().select(x, result)
 }

@@ -7,11 +7,12 @@
 //! scalar [`Network::step`](super::Network::step) sums it (the fully recurrent network
 //! from its bias through the senders; the others as a bias plus `Iterator::sum`'s dot
 //! products, which start from −0), and tanh is the lane-wise port of `libm`'s, so every
-//! lane gives the scalar network's bits. The logistic function's `exp` is `libm`'s,
-//! lane by lane. LSTM networks and NEAT's networks run as [`PerLane`] controllers.
+//! lane gives the scalar network's bits, as does the logistic function through the
+//! lane-wise port of `libm`'s `exp`. LSTM networks and NEAT's networks run as [`PerLane`] controllers.
 
-use super::{Activation, Controller, NetworkKind, NetworkSpec};
+use super::{ActionMap, Activation, Controller, NetworkKind, NetworkSpec};
 use crate::lanes::{Lanes, Mask, Simd, libm};
+use std::borrow::Cow;
 
 /// A controller for [`Simd::LANES`] episodes at once, on backend `S`.
 pub trait LaneController<S: Simd> {
@@ -29,14 +30,20 @@ pub trait LaneController<S: Simd> {
 #[derive(Clone)]
 pub struct LaneNetwork<'p, S: Simd> {
     simd: S,
+    /// The network computed: with a bias input, its bias-as-input form, as for
+    /// [`Network`](super::Network).
     spec: NetworkSpec,
-    params: &'p [f64],
-    /// The senders' values of a step: the inputs, then the activations of hidden 1…H and
-    /// outputs 1…O after the last step (for the fully recurrent network, this step's
-    /// senders; for the others, the inputs are unused here).
+    /// The problem's inputs, without the bias input.
+    problem_inputs: usize,
+    /// The parameters in the layout of `spec`.
+    params: Cow<'p, [f64]>,
+    /// The senders' values of a step: the inputs (the bias input last, if any), then the
+    /// activations of hidden 1…H and outputs 1…O after the last step.
     values: Vec<Lanes<S>>,
     /// Scratch for the synchronous update (hidden, then outputs).
     next: Vec<Lanes<S>>,
+    /// The actions of the last step, where they are not the output activations.
+    actions: Vec<Lanes<S>>,
 }
 
 /// The dot product of `weights` with `values`, as `Iterator::sum` of the products.
@@ -54,7 +61,7 @@ fn dot<S: Simd>(simd: S, weights: &[f64], values: &[Lanes<S>]) -> Lanes<S> {
 fn activate<S: Simd>(activation: Activation, x: Lanes<S>) -> Lanes<S> {
     match activation {
         Activation::Tanh => libm::tanh(x),
-        Activation::Logistic => 1.0 / (1.0 + (-x).map(::libm::exp)),
+        Activation::Logistic => 1.0 / (1.0 + libm::exp(-x)),
         Activation::Linear => x,
     }
 }
@@ -106,14 +113,23 @@ impl<'p, S: Simd> LaneNetwork<'p, S> {
             spec.parameter_count(),
             "parameter vector of the wrong length"
         );
+        let (params, problem_inputs) = (spec.with_neuron_biases(params), spec.inputs);
+        let bias_input = spec.bias_input;
+        let spec = spec.with_bias_as_input();
         let units = spec.hidden + spec.outputs;
         let zero = Lanes::splat(simd, 0.0);
+        let mut values = vec![zero; spec.inputs + units];
+        if let Some(value) = bias_input {
+            values[problem_inputs] = Lanes::splat(simd, value);
+        }
         Some(LaneNetwork {
             simd,
             spec,
+            problem_inputs,
             params,
-            values: vec![zero; spec.inputs + units],
+            values,
             next: vec![zero; units],
+            actions: vec![zero; spec.outputs],
         })
     }
 }
@@ -136,11 +152,13 @@ impl<S: Simd> LaneController<S> for LaneNetwork<'_, S> {
             outputs: o,
             activation: act,
             output_activation: out_act,
+            action,
+            ..
         } = self.spec;
-        debug_assert_eq!(inputs.len(), n_in);
+        debug_assert_eq!(inputs.len(), self.problem_inputs);
         let (biases, weights) = self.params.split_at(h + o);
+        self.values[..self.problem_inputs].copy_from_slice(inputs);
         if kind == NetworkKind::FullyRecurrent {
-            self.values[..n_in].copy_from_slice(inputs);
             let senders = &self.values;
             for ((next, &bias), incoming) in self
                 .next
@@ -162,7 +180,8 @@ impl<S: Simd> LaneController<S> for LaneNetwork<'_, S> {
                 activate_all(out_act, next_out);
             }
         } else {
-            let (prev_hidden, prev_out) = self.values[n_in..].split_at(h);
+            let (inputs, previous) = self.values.split_at(n_in);
+            let (prev_hidden, prev_out) = previous.split_at(h);
             let (next_hidden, next_out) = self.next.split_at_mut(h);
             let (hidden_biases, out_biases) = biases.split_at(h);
             if kind == NetworkKind::Elman {
@@ -207,7 +226,16 @@ impl<S: Simd> LaneController<S> for LaneNetwork<'_, S> {
             }
         }
         self.values[n_in..].copy_from_slice(&self.next);
-        &self.values[n_in + h..]
+        let outputs = &self.values[n_in + h..];
+        match action {
+            ActionMap::Identity => outputs,
+            ActionMap::Centred => {
+                for (a, &out) in self.actions.iter_mut().zip(outputs) {
+                    *a = 2.0 * (out - 0.5);
+                }
+                &self.actions
+            }
+        }
     }
 }
 

@@ -1,11 +1,21 @@
 //! Neural controllers over a flat parameter vector: feed-forward, Elman, fully recurrent
 //! and LSTM networks, as in the lab code of Pagliuca & Nolfi (spec: networks.md).
 //!
-//! Every kind has one bias per hidden and output neuron (there is no bias input unit)
-//! and all activations start at 0 in each episode ([`Network::reset`]). The flat layout,
-//! which saved controllers depend on and which must therefore never change, is: all
-//! biases first (hidden 1…H, then outputs 1…O), then, for each receiving neuron in the
-//! order hidden 1…H, outputs 1…O, its incoming weights in the sender order below.
+//! By default every kind has one bias per hidden and output neuron (there is no bias
+//! input unit), as in the lab's later toolkit (evorobotpy), and all activations start at
+//! 0 in each episode ([`Network::reset`]). The flat layout, which saved controllers
+//! depend on and which must therefore never change, is: all biases first (hidden 1…H,
+//! then outputs 1…O), then, for each receiving neuron in the order hidden 1…H, outputs
+//! 1…O, its incoming weights in the sender order below.
+//!
+//! **The paper's bias unit** ([`NetworkSpec::bias_input`], key `controller.bias_input`):
+//! the network has no biases of its own and reads one more input after the problem's
+//! I, of a constant value v (0.5 in the lab's FARSA double pole). It is an input like
+//! the others: the table below holds with I + 1 inputs and without the H+O biases, so
+//! the layout is the incoming weights alone, and a 3-10-1 fully recurrent network has
+//! 11·(4 + 11) = 165 parameters, as the paper counts them ("4 inputs (3 sensors and 1
+//! bias unit)"). It computes as the per-neuron network of I + 1 inputs with zero
+//! biases.
 //!
 //! | kind | hidden neuron j receives | output neuron k receives | parameters |
 //! |---|---|---|---|
@@ -20,7 +30,9 @@
 //! receive the inputs (a perceptron: O + O·I parameters), and a fully recurrent one is
 //! a layer of output neurons that also read their own previous activations. The fully recurrent network
 //! updates synchronously: `net_j = b_j + Σ w·input(t) + Σ w·act(t−1)`,
-//! `act_j(t) = f(net_j)`, and the action is the output activations.
+//! `act_j(t) = f(net_j)`, and the action is the output activations, or with
+//! [`ActionMap::Centred`] (`controller.action = "centred"`) 2·(a − ½) of each, for the
+//! paper's logistic motor neurons centred on ½.
 //!
 //! The LSTM is one layer of H units with a linear read-out through the output neurons,
 //! as in the lab's later toolkit: unit j's incoming weights are four rows over the
@@ -101,8 +113,43 @@ impl Activation {
     }
 }
 
+/// How a network's outputs become the problem's actions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ActionMap {
+    /// The actions are the output activations (for tanh outputs, in (−1, 1)).
+    #[default]
+    Identity,
+    /// Outputs in (0, 1) centred on ½: the action is 2·(a − ½), so that an output of ½
+    /// is the problem's zero (the paper's logistic motor neurons: the double pole's
+    /// force 2·F·(a − ½)).
+    Centred,
+}
+
+impl ActionMap {
+    /// Every mapping by name.
+    pub const ALL: [(&'static str, ActionMap); 2] = [
+        ("identity", ActionMap::Identity),
+        ("centred", ActionMap::Centred),
+    ];
+
+    /// Whether the actions are the outputs as they are.
+    pub fn is_identity(&self) -> bool {
+        *self == ActionMap::Identity
+    }
+
+    /// The action of output activation `a`.
+    #[inline]
+    pub fn apply(self, a: f64) -> f64 {
+        match self {
+            ActionMap::Identity => a,
+            ActionMap::Centred => 2.0 * (a - 0.5),
+        }
+    }
+}
+
 /// The shape of a network: enough, with a parameter vector, to rebuild it exactly.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NetworkSpec {
     /// The topology.
@@ -117,9 +164,58 @@ pub struct NetworkSpec {
     pub activation: Activation,
     /// Activation of the output neurons.
     pub output_activation: Activation,
+    /// `None`: every hidden and output neuron has a bias of its own. `Some(v)`: there
+    /// are no such biases, and the network reads one more input, after the problem's,
+    /// of the constant value v (the paper's bias unit; see the module docs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_input: Option<f64>,
+    /// How the outputs become actions.
+    #[serde(default, skip_serializing_if = "ActionMap::is_identity")]
+    pub action: ActionMap,
 }
 
 impl NetworkSpec {
+    /// The network `kind` of `inputs`, `hidden` and `outputs` units with tanh neurons,
+    /// a bias per neuron and the outputs as actions (rone's default units).
+    pub fn new(kind: NetworkKind, inputs: usize, hidden: usize, outputs: usize) -> Self {
+        NetworkSpec {
+            kind,
+            inputs,
+            hidden,
+            outputs,
+            activation: Activation::Tanh,
+            output_activation: Activation::Tanh,
+            bias_input: None,
+            action: ActionMap::Identity,
+        }
+    }
+
+    /// The same network with the bias input made an input like the others and a zero
+    /// bias per neuron: the form [`Network`] and the lane networks compute, over
+    /// [`NetworkSpec::with_neuron_biases`]' parameters.
+    fn with_bias_as_input(&self) -> NetworkSpec {
+        NetworkSpec {
+            inputs: self.inputs + usize::from(self.bias_input.is_some()),
+            bias_input: None,
+            ..*self
+        }
+    }
+
+    /// `params` in the layout of [`NetworkSpec::with_bias_as_input`]: as they are for a
+    /// network with biases per neuron, after H+O zero biases for one with a bias input.
+    fn with_neuron_biases<'p>(&self, params: &'p [f64]) -> Cow<'p, [f64]> {
+        match self.bias_input {
+            None => Cow::Borrowed(params),
+            Some(_) => {
+                let biases = self.hidden + self.outputs;
+                let mut all = Vec::with_capacity(biases + params.len());
+                all.resize(biases, 0.0);
+                all.extend_from_slice(params);
+                Cow::Owned(all)
+            }
+        }
+    }
+
     /// Whether the kind allows no hidden neurons (see the module docs).
     pub fn allows_no_hidden(kind: NetworkKind) -> bool {
         matches!(kind, NetworkKind::FeedForward | NetworkKind::FullyRecurrent)
@@ -157,8 +253,11 @@ impl NetworkSpec {
 
     /// Length of the flat parameter vector (see the module docs for the layout).
     pub fn parameter_count(&self) -> usize {
-        let (i, h, o) = (self.inputs, self.hidden, self.outputs);
-        let biases = h + o;
+        let (h, o) = (self.hidden, self.outputs);
+        let (i, biases) = match self.bias_input {
+            None => (self.inputs, h + o),
+            Some(_) => (self.inputs + 1, 0),
+        };
         biases
             + match self.kind {
                 NetworkKind::FeedForward if h == 0 => o * i,
@@ -194,10 +293,19 @@ impl Controller for Network<'_> {
 /// A network with its parameters and activation state, ready to step.
 #[derive(Clone, Debug)]
 pub struct Network<'p> {
+    /// The network computed: with a bias input, the network that reads it as one more
+    /// input and has zero biases ([`NetworkSpec::with_bias_as_input`]).
     spec: NetworkSpec,
-    /// Its parameters: borrowed from a genotype during a run, owned by a network that
-    /// stands alone (the Python package's).
+    /// The bias input's value, if the network has one.
+    bias_input: Option<f64>,
+    /// Its parameters, in the layout of `spec`: borrowed from a genotype during a run
+    /// (unless a bias input adds the zero biases), owned by a network that stands alone
+    /// (the Python package's).
     params: Cow<'p, [f64]>,
+    /// The problem's inputs followed by the bias input's value, if there is one.
+    inputs: Vec<f64>,
+    /// The actions of the last step, where they are not the output activations.
+    actions: Vec<f64>,
     /// Activations of hidden 1…H then outputs 1…O after the last step.
     state: Vec<f64>,
     /// Scratch for the synchronous update.
@@ -228,7 +336,8 @@ impl<'p> Network<'p> {
     /// # Panics
     /// If `params` has the wrong length: that is a programming error, not bad input.
     pub fn new(spec: NetworkSpec, params: &'p [f64]) -> Self {
-        Self::over(spec, Cow::Borrowed(params))
+        Self::check_length(&spec, params);
+        Self::over(spec, spec.with_neuron_biases(params))
     }
 
     /// [`Network::new`] over parameters it owns.
@@ -236,15 +345,22 @@ impl<'p> Network<'p> {
     /// # Panics
     /// As [`Network::new`].
     pub fn owning(spec: NetworkSpec, params: Vec<f64>) -> Network<'static> {
-        Network::over(spec, Cow::Owned(params))
+        Self::check_length(&spec, &params);
+        let params = Cow::Owned(spec.with_neuron_biases(&params).into_owned());
+        Network::over(spec, params)
     }
 
-    fn over(spec: NetworkSpec, params: Cow<'p, [f64]>) -> Self {
+    fn check_length(spec: &NetworkSpec, params: &[f64]) {
         assert_eq!(
             params.len(),
             spec.parameter_count(),
             "parameter vector of the wrong length"
         );
+    }
+
+    /// The network `spec` over `params` in the layout of its bias-as-input form.
+    fn over(spec: NetworkSpec, params: Cow<'p, [f64]>) -> Self {
+        let (bias_input, spec) = (spec.bias_input, spec.with_bias_as_input());
         let units = spec.hidden + spec.outputs;
         let (by_group, senders) = match spec.kind {
             NetworkKind::FullyRecurrent => {
@@ -262,7 +378,10 @@ impl<'p> Network<'p> {
         };
         Network {
             spec,
+            bias_input,
             params,
+            inputs: Vec::with_capacity(spec.inputs),
+            actions: vec![0.0; spec.outputs],
             state: vec![0.0; units],
             next: vec![0.0; units],
             cell: vec![
@@ -284,8 +403,34 @@ impl<'p> Network<'p> {
         self.cell.fill(0.0);
     }
 
-    /// One step: reads `inputs` (length I) and returns the output activations (length O).
+    /// One step: reads `inputs` (length I) and returns the actions (length O): the
+    /// output activations through [`NetworkSpec::action`].
     pub fn step(&mut self, inputs: &[f64]) -> &[f64] {
+        let h = self.spec.hidden;
+        match self.bias_input {
+            None => self.update(inputs),
+            Some(value) => {
+                let mut with_bias = std::mem::take(&mut self.inputs);
+                with_bias.clear();
+                with_bias.extend_from_slice(inputs);
+                with_bias.push(value);
+                self.update(&with_bias);
+                self.inputs = with_bias;
+            }
+        }
+        match self.spec.action {
+            ActionMap::Identity => &self.state[h..],
+            action => {
+                for (a, &out) in self.actions.iter_mut().zip(&self.state[h..]) {
+                    *a = action.apply(out);
+                }
+                &self.actions
+            }
+        }
+    }
+
+    /// Updates the activations from `inputs`, which include the bias input if any.
+    fn update(&mut self, inputs: &[f64]) {
         let NetworkSpec {
             kind,
             inputs: n_in,
@@ -293,7 +438,7 @@ impl<'p> Network<'p> {
             outputs: o,
             ..
         } = self.spec;
-        debug_assert_eq!(inputs.len(), n_in);
+        debug_assert_eq!(inputs.len(), n_in, "inputs with the bias input");
         let (biases, weights) = self.params.as_ref().split_at(h + o);
         let (act, out_act) = (self.spec.activation, self.spec.output_activation);
         match kind {
@@ -389,7 +534,6 @@ impl<'p> Network<'p> {
                 }
             }
         }
-        &self.state[h..]
     }
 }
 
@@ -398,14 +542,7 @@ mod tests {
     use super::*;
 
     fn spec(kind: NetworkKind, inputs: usize, hidden: usize, outputs: usize) -> NetworkSpec {
-        NetworkSpec {
-            kind,
-            inputs,
-            hidden,
-            outputs,
-            activation: Activation::Tanh,
-            output_activation: Activation::Tanh,
-        }
+        NetworkSpec::new(kind, inputs, hidden, outputs)
     }
 
     #[test]
@@ -543,6 +680,52 @@ mod tests {
                 })
                 .collect();
             assert_eq!(net.step(&x), &act[10..], "step {t}");
+        }
+    }
+
+    #[test]
+    fn the_papers_units_by_hand() {
+        // 1-2-1 fully recurrent, logistic, a bias input of 0.5, the action centred: no
+        // biases; each of h1, h2, o ← x, bias, h1', h2', o'.
+        let p = [
+            0.4, 0.1, 0.5, -0.6, 0.7, -0.7, -0.2, 0.8, 0.9, -1.0, 1.1, 0.3, -1.2, 1.3, 0.2,
+        ];
+        let paper = NetworkSpec {
+            activation: Activation::Logistic,
+            output_activation: Activation::Logistic,
+            bias_input: Some(0.5),
+            action: ActionMap::Centred,
+            ..spec(NetworkKind::FullyRecurrent, 1, 2, 1)
+        };
+        assert_eq!(paper.parameter_count(), 15);
+        let sigma = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let mut net = Network::new(paper, &p);
+        let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
+        for x in X {
+            let n1 = sigma(0.4 * x + 0.1 * 0.5 + 0.5 * h1 - 0.6 * h2 + 0.7 * o);
+            let n2 = sigma(-0.7 * x - 0.2 * 0.5 + 0.8 * h1 + 0.9 * h2 - 1.0 * o);
+            let no = sigma(1.1 * x + 0.3 * 0.5 - 1.2 * h1 + 1.3 * h2 + 0.2 * o);
+            (h1, h2, o) = (n1, n2, no);
+            assert!((net.step(&[x])[0] - 2.0 * (o - 0.5)).abs() < 1e-15);
+        }
+        // The lab's double pole: 3 sensors and the bias unit, 10 hidden, 1 motor.
+        let lab = NetworkSpec {
+            bias_input: Some(0.5),
+            ..spec(NetworkKind::FullyRecurrent, 3, 10, 1)
+        };
+        assert_eq!(lab.parameter_count(), 11 * (4 + 11));
+        // A bias input of value v is a per-neuron bias of v·w on a feed-forward network.
+        let with_input = NetworkSpec {
+            bias_input: Some(0.5),
+            ..spec(NetworkKind::FeedForward, 1, 1, 1)
+        };
+        let mut a = Network::new(with_input, &[0.8, -0.4, 1.5]);
+        let mut b = Network::new(
+            spec(NetworkKind::FeedForward, 1, 1, 1),
+            &[-0.2, 0.0, 0.8, 1.5],
+        );
+        for x in X {
+            assert_eq!(a.step(&[x]), b.step(&[x]));
         }
     }
 

@@ -1,10 +1,13 @@
 //! The dense linear algebra of the matrix-adapting optimizers (CMA-ES and xNES), on
 //! column-major `n×n` matrices stored as plain `Vec<f64>` so that an optimizer's state
-//! serialises as it is. The heavy operations go through faer, sequentially, so results
-//! are the same on every run.
+//! serialises as it is. The heavy operations go through faer: the products and the
+//! eigendecomposition sequentially (`Par::Seq`), so results are the same on every run;
+//! the thin QR of xNES's low-rank update (n×λ, small) through faer's default.
 
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd;
 use faer::linalg::matmul::matmul;
-use faer::{Accum, MatMut, MatRef, Par, Side};
+use faer::{Accum, MatMut, MatRef, Par};
 
 /// The `n×n` identity, column-major.
 pub fn identity(n: usize) -> Vec<f64> {
@@ -52,9 +55,29 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
     if !a.iter().all(|v| v.is_finite()) {
         return None;
     }
-    let eigen = view(a, n, n).self_adjoint_eigen(Side::Lower).ok()?;
-    let values = eigen.S().column_vector().iter().copied().collect();
-    let u = eigen.U();
+    // faer's own `self_adjoint_eigen` runs on its global parallelism (rayon's pool):
+    // sequential here, as every other product of the optimizers, so that a run's
+    // threads never take up other work (a sweep's next run) while it waits.
+    let (mut s, mut u) = (
+        faer::diag::Diag::<f64>::zeros(n),
+        faer::Mat::<f64>::zeros(n, n),
+    );
+    let scratch = evd::self_adjoint_evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::Yes,
+        Par::Seq,
+        Default::default(),
+    );
+    evd::self_adjoint_evd(
+        view(a, n, n),
+        s.as_mut(),
+        Some(u.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+        Default::default(),
+    )
+    .ok()?;
+    let values = s.column_vector().iter().copied().collect();
     let mut vectors = vec![0.0; n * n];
     for j in 0..n {
         for i in 0..n {
