@@ -327,6 +327,23 @@ mod tests {
         assert!((gentle.accel - 0.2).abs() < 1e-12 && gentle.brake == 0.0);
     }
 
+    /// The paper's logistic motor neurons through `action = "centred"`: steering in
+    /// [−1, 1] for outputs in [0, 1]; the pedal accelerates above 0.5 and brakes below,
+    /// in proportion to the distance from 0.5 (section 2.2).
+    #[test]
+    fn the_papers_outputs_to_commands() {
+        let centred =
+            |outputs: [f64; 2]| commands(&outputs.map(|o| rone::net::ActionMap::Centred.apply(o)));
+        let c = centred([0.75, 0.875]);
+        assert_eq!((c.steer, c.accel, c.brake), (0.5, 0.75, 0.0));
+        let c = centred([0.0, 0.25]);
+        assert_eq!((c.steer, c.accel, c.brake), (-1.0, 0.0, 0.5));
+        let c = centred([0.5, 0.5]);
+        assert_eq!((c.steer, c.accel, c.brake), (0.0, 0.0, 0.0));
+        let c = centred([1.0, 0.0]);
+        assert_eq!((c.steer, c.accel, c.brake), (1.0, 0.0, 1.0));
+    }
+
     #[test]
     fn the_papers_gear_rule() {
         assert_eq!(gear(0, 0.0), 1);
