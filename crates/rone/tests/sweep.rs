@@ -88,11 +88,9 @@ fn a_sweep_expands_its_grid_and_resumes_to_the_same_results() {
 }
 
 /// With one job, one run at a time, in order: each run begins (its `config.toml`) after
-/// the one before has ended (its `summary.json`). The optimizers' linear algebra once
-/// ran on rayon's pool, whose waiting thread began the next run meanwhile.
+/// the one before has ended (its `summary.json`).
 #[test]
 fn one_job_runs_one_run_at_a_time_in_order() {
-    // The paper's 165 parameters, where faer's decomposition would use its pool.
     let text = SWEEP
         .replace("replications = 2", "replications = 3")
         .replace("\"controller.hidden\" = 3", "\"controller.hidden\" = 10");

@@ -56,8 +56,8 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
         return None;
     }
     // faer's own `self_adjoint_eigen` runs on its global parallelism (rayon's pool):
-    // sequential here, as every other product of the optimizers, so that a run's
-    // threads never take up other work (a sweep's next run) while it waits.
+    // sequential here, as the optimizers' products are, so that a run's linear algebra
+    // never depends on, or waits for, a pool of threads.
     let (mut s, mut u) = (
         faer::diag::Diag::<f64>::zeros(n),
         faer::Mat::<f64>::zeros(n, n),
