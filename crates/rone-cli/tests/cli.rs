@@ -625,6 +625,26 @@ fn the_figures_study_runs_once_for_its_three_figures() {
     let study = std::fs::read_to_string(p.join("figs/study.json")).unwrap();
     assert!(study.contains("\"figures\""), "{study}");
     fails_with(&rone(&["reproduce", "fig9"], p), &["fig9", "fig6"]);
+    // The paper's network: a study of its own, recorded in its folder; NEAT keeps its
+    // own networks.
+    let paper = [&["reproduce", "fig6", "--network", "paper"][..], &args].concat();
+    fails_with(&rone(&paper, p), &["another sweep"]);
+    let mut paper = paper;
+    *paper.last_mut().unwrap() = "figs-paper";
+    let output = rone(&paper, p);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let study = std::fs::read_to_string(p.join("figs-paper/study.json")).unwrap();
+    assert!(study.contains("\"network\": \"paper\""), "{study}");
+    let sweep = std::fs::read_to_string(p.join("figs-paper/sweep.toml")).unwrap();
+    assert_eq!(
+        sweep.matches("\"controller.bias_input\" = 0.5").count(),
+        4,
+        "{sweep}"
+    );
+    fails_with(
+        &rone(&["reproduce", "fig6", "--network", "lab"], p),
+        &["lab", "rone", "paper"],
+    );
 }
 
 /// Whether TORCS is installed; outside CI (`CI=true`), a test that needs it says so and
