@@ -1,5 +1,5 @@
 //! Neural controllers over a flat parameter vector: feed-forward, Elman, fully recurrent
-//! and LSTM networks, as in the lab code of Pagliuca & Nolfi (spec: networks.md).
+//! and LSTM networks, as in the lab code of Pagliuca & Nolfi (the guide: docs/networks.md).
 //!
 //! By default every kind has one bias per hidden and output neuron (there is no bias
 //! input unit), as in the lab's later toolkit (evorobotpy), and all activations start at
