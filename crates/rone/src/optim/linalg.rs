@@ -1,8 +1,7 @@
 //! The dense linear algebra of the matrix-adapting optimizers (CMA-ES and xNES), on
 //! column-major `n×n` matrices stored as plain `Vec<f64>` so that an optimizer's state
-//! serialises as it is. The heavy operations go through faer: the products and the
-//! eigendecomposition sequentially (`Par::Seq`), so results are the same on every run;
-//! the thin QR of xNES's low-rank update (n×λ, small) through faer's default.
+//! serialises as it is. The heavy operations go through faer, sequentially (`Par::Seq`,
+//! never faer's global parallelism), so results are the same on every run.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd;
@@ -100,6 +99,49 @@ pub fn symmetric_expm(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(out)
 }
 
+/// The thin QR decomposition of the `m×n` matrix `a`, sequentially: Q (`m×s`, orthonormal
+/// columns) and R (`s×n`, upper trapezoidal), s = min(m, n). It is faer's `qr()`,
+/// `compute_thin_Q()` and `thin_R()`, which run on faer's global parallelism.
+fn thin_qr(a: MatRef<'_, f64>) -> (faer::Mat<f64>, faer::Mat<f64>) {
+    use faer::linalg::householder;
+    use faer::linalg::qr::no_pivoting::factor;
+    use std::cmp::Ordering;
+    let (m, n) = a.shape();
+    let size = m.min(n);
+    let block = factor::recommended_block_size::<f64>(m, n);
+    let mut factors = a.to_owned();
+    let mut coefficients = faer::Mat::<f64>::zeros(block, size);
+    let scratch = factor::qr_in_place_scratch::<f64>(m, n, block, Par::Seq, Default::default());
+    factor::qr_in_place(
+        factors.as_mut(),
+        coefficients.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+        Default::default(),
+    );
+    // R above the diagonal of the first s rows; the Householder vectors below it, each
+    // with an implicit 1 on it.
+    let r = faer::Mat::from_fn(size, n, |i, j| if i <= j { factors[(i, j)] } else { 0.0 });
+    let basis = faer::Mat::from_fn(m, size, |i, j| match i.cmp(&j) {
+        Ordering::Less => 0.0,
+        Ordering::Equal => 1.0,
+        Ordering::Greater => factors[(i, j)],
+    });
+    let mut q = faer::Mat::<f64>::identity(m, size);
+    let scratch = householder::apply_block_householder_sequence_on_the_left_in_place_scratch::<f64>(
+        m, block, size,
+    );
+    householder::apply_block_householder_sequence_on_the_left_in_place_with_conj(
+        basis.as_ref(),
+        coefficients.as_ref(),
+        faer::Conj::No,
+        q.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut MemBuffer::new(scratch)),
+    );
+    (q, r)
+}
+
 /// `B·expm(S diag(m) Sᵀ)` for the `n×n` matrix `b` and the `n×k` matrix `s`, without
 /// decomposing an `n×n` matrix: with the thin QR `S = QR`, `S diag(m) Sᵀ = Q T Qᵀ` where
 /// `T = R diag(m) Rᵀ` is symmetric and at most k×k, and Q has orthonormal columns, so
@@ -116,9 +158,7 @@ pub fn times_expm_low_rank(
     if !s.iter().chain(m).all(|v| v.is_finite()) {
         return None;
     }
-    let qr = view(s, n, k).qr();
-    let q = qr.compute_thin_Q();
-    let r = qr.thin_R();
+    let (q, r) = thin_qr(view(s, n, k));
     let rank = r.nrows();
     let r_scaled = faer::Mat::from_fn(rank, k, |i, j| r[(i, j)] * m[j]);
     let t = product(r_scaled.as_ref(), r.transpose(), 1.0);
@@ -141,6 +181,28 @@ pub fn times_expm_low_rank(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sequential_thin_qr_is_faers() {
+        use rand::RngExt as _;
+        let mut rng = crate::seed::stream(3, "test", 0);
+        for (m, n) in [(165, 19), (19, 19), (10, 19), (1, 4), (1000, 24)] {
+            let a = faer::Mat::<f64>::from_fn(m, n, |_, _| rng.random_range(-2.0..2.0));
+            let (q, r) = thin_qr(a.as_ref());
+            let faers = a.qr();
+            let bits = |x: MatRef<'_, f64>| -> Vec<u64> {
+                (0..x.ncols())
+                    .flat_map(|j| (0..x.nrows()).map(move |i| x[(i, j)].to_bits()))
+                    .collect()
+            };
+            assert_eq!(
+                bits(q.as_ref()),
+                bits(faers.compute_thin_Q().as_ref()),
+                "Q {m}×{n}"
+            );
+            assert_eq!(bits(r.as_ref()), bits(faers.thin_R()), "R {m}×{n}");
+        }
+    }
 
     #[test]
     fn expm_of_a_diagonal_and_a_rotation_generator() {
