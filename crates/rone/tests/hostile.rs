@@ -110,6 +110,16 @@ fn experiment_and_sweep_files() {
             &["controller.hidden = -4"],
         ),
         (
+            "bias input not a number",
+            Box::new(load("[controller]\nbias_input = nan\n".into())),
+            &["exp.toml", "controller.bias_input = NaN", "finite"],
+        ),
+        (
+            "unknown action",
+            Box::new(load("[controller]\naction = \"centered\"\n".into())),
+            &["exp.toml", "controller.action", "`centred`"],
+        ),
+        (
             "absurd network",
             Box::new(load("[controller]\nhidden = 1000000000000\n".into())),
             &["controller.hidden = 1000000000000", "at most 100000"],
