@@ -729,6 +729,28 @@ mod tests {
         }
     }
 
+    /// A centred action is the problem's zero exactly at ½, so the swarm's LEDs (on for an
+    /// action above 0) light exactly above ½, as the paper's binary LED neurons do.
+    #[test]
+    fn a_centred_action_changes_sign_at_one_half() {
+        for a in [
+            0.0,
+            0.25,
+            0.5f64.next_down(),
+            0.5,
+            0.5f64.next_up(),
+            0.75,
+            1.0,
+        ] {
+            let action = ActionMap::Centred.apply(a);
+            assert_eq!(action > 0.0, a > 0.5, "{a}");
+            assert_eq!(action < 0.0, a < 0.5, "{a}");
+        }
+        assert_eq!(ActionMap::Centred.apply(1.0), 1.0);
+        assert_eq!(ActionMap::Centred.apply(0.0), -1.0);
+        assert_eq!(ActionMap::Identity.apply(0.3), 0.3);
+    }
+
     #[test]
     fn logistic_and_linear() {
         let p = [0.0, 0.0, 1.0, 1.0];
