@@ -10,7 +10,7 @@
 //! lane gives the scalar network's bits, as does the logistic function through the
 //! lane-wise port of `libm`'s `exp`. LSTM networks and NEAT's networks run as [`PerLane`] controllers.
 
-use super::{ActionMap, Activation, Controller, NetworkKind, NetworkSpec};
+use super::{Activation, Controller, NetworkKind, NetworkSpec};
 use crate::lanes::{Lanes, Mask, Simd, libm};
 use std::borrow::Cow;
 
@@ -227,15 +227,13 @@ impl<S: Simd> LaneController<S> for LaneNetwork<'_, S> {
         }
         self.values[n_in..].copy_from_slice(&self.next);
         let outputs = &self.values[n_in + h..];
-        match action {
-            ActionMap::Identity => outputs,
-            ActionMap::Centred => {
-                for (a, &out) in self.actions.iter_mut().zip(outputs) {
-                    *a = 2.0 * (out - 0.5);
-                }
-                &self.actions
-            }
+        if action.is_identity() {
+            return outputs;
         }
+        for (a, &out) in self.actions.iter_mut().zip(outputs) {
+            *a = action.apply(out);
+        }
+        &self.actions
     }
 }
 

@@ -138,9 +138,14 @@ impl ActionMap {
         *self == ActionMap::Identity
     }
 
-    /// The action of output activation `a`.
-    #[inline]
-    pub fn apply(self, a: f64) -> f64 {
+    /// The action of output activation `a`: of one value, or of every lane of
+    /// [`Lanes`](crate::lanes::Lanes).
+    #[inline(always)]
+    pub fn apply<T>(self, a: T) -> T
+    where
+        T: std::ops::Sub<f64, Output = T>,
+        f64: std::ops::Mul<T, Output = T>,
+    {
         match self {
             ActionMap::Identity => a,
             ActionMap::Centred => 2.0 * (a - 0.5),
