@@ -94,7 +94,8 @@ enum Command {
         #[arg(long)]
         replications: Option<usize>,
         /// The results folder (default: studies/STUDY-scaleSCALE, the study being
-        /// table1, table2 or figures).
+        /// table1, table2, figures, car or swarm; with --network rone or paper,
+        /// studies/STUDY-rone-network-scaleSCALE or STUDY-paper-network-scaleSCALE).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Runs at a time, 0 = one per core.
@@ -108,11 +109,12 @@ enum Command {
         /// NAME.foreign) and the run run again; without it, the study stops and names it.
         #[arg(long)]
         redo_foreign: bool,
-        /// The network of every method but NEAT: rone (tanh units, a bias per neuron) or
-        /// paper (logistic units, a bias input, actions centred on 0.5, as
-        /// examples/<problem>-paper-network.toml); the default folder is then
-        /// studies/STUDY-paper-network-scaleSCALE.
-        #[arg(long, default_value = "rone")]
+        /// The set-up of every method but NEAT: by-method (each method with the set-up
+        /// that reproduces its row: CMA-ES with the paper's network, SSS with rone's and
+        /// weights in ±1, xNES and sNES with rone's; docs/networks.md), rone (tanh
+        /// units, a bias per neuron, SSS in ±8) or paper (logistic units, a bias input,
+        /// actions centred on 0.5, as examples/<problem>-paper-network.toml; SSS in ±8).
+        #[arg(long, default_value = "by-method")]
         network: NetworkSetUp,
     },
     /// Watch an episode of a saved controller: writes one self-contained HTML page that

@@ -624,6 +624,7 @@ fn the_figures_study_runs_once_for_its_three_figures() {
     fails_with(&output, &["another sweep"]);
     let study = std::fs::read_to_string(p.join("figs/study.json")).unwrap();
     assert!(study.contains("\"figures\""), "{study}");
+    assert!(study.contains("\"network\": \"by-method\""), "{study}");
     fails_with(&rone(&["reproduce", "fig9"], p), &["fig9", "fig6"]);
     // The paper's network: a study of its own, recorded in its folder; NEAT keeps its
     // own networks.
@@ -643,7 +644,7 @@ fn the_figures_study_runs_once_for_its_three_figures() {
     );
     fails_with(
         &rone(&["reproduce", "fig6", "--network", "lab"], p),
-        &["lab", "rone", "paper"],
+        &["lab", "by-method", "rone", "paper"],
     );
 }
 

@@ -23,7 +23,9 @@
 //!
 //! `--scale` multiplies the budget and nothing else; the controller is the paper's
 //! fully recurrent 3-10-1 network (12-10-2 for the car, 15-10-4 for the swarm), each
-//! method with its reference defaults.
+//! method with its reference defaults and, by default, the set-up that reproduces its
+//! row ([`NetworkSetUp::ByMethod`]: CMA-ES with the paper's units, SSS with its weights
+//! in ±1).
 
 use crate::report::{Report, ReportError};
 use rone::config::ProblemConfig;
@@ -382,7 +384,8 @@ impl Study {
             format!("experiment = {name:?}\n")
         });
         let with = match network {
-            NetworkSetUp::Rone => "",
+            NetworkSetUp::ByMethod => ", each method with the set-up that reproduces its row",
+            NetworkSetUp::Rone => ", with rone's network",
             NetworkSetUp::Paper => ", with the paper's network",
         };
         let mut text = format!(
@@ -399,19 +402,14 @@ impl Study {
         if self.base_experiment().is_none() {
             text.push_str("\"method.nve\" = 500\n");
         }
-        for (_, entries) in self.paper().rows {
+        for (&(_, name), (_, entries)) in METHODS.iter().zip(self.paper().rows) {
+            let set_up = network.settings(self, name);
             for entry in entries {
                 text.push_str("\n[[cells]]\n");
-                let neat = entry.settings.contains(&cell("neat", "", "")[0]);
-                let network = if neat {
-                    Vec::new()
-                } else {
-                    network.settings(self)
-                };
                 entry
                     .settings
                     .iter()
-                    .chain(&network)
+                    .chain(&set_up)
                     .for_each(|s| text.push_str(&quoted(s)));
             }
         }
@@ -457,37 +455,60 @@ impl std::str::FromStr for Study {
     }
 }
 
-/// The network of a study's methods other than NEAT (`rone reproduce --network`).
+/// The set-up of a study's methods other than NEAT, which evolves networks of its own
+/// (`rone reproduce --network`). Measured at the paper's budget on the double pole in
+/// docs/networks.md.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum NetworkSetUp {
-    /// rone's default network: tanh units, a bias per neuron, the outputs as actions.
+    /// Each method with the set-up that reproduces its row of the paper: CMA-ES with the
+    /// paper's network, SSS with rone's and its weights in ±1 (`algorithm.weight_range`),
+    /// xNES and sNES with rone's.
     #[default]
+    ByMethod,
+    /// rone's default network for every method: tanh units, a bias per neuron, the
+    /// outputs as actions; SSS's weights in the paper's ±8.
     Rone,
-    /// The paper's: logistic units, a bias input (0.5, as in the lab's double pole; 1.0
-    /// for the swarm, as in its robot simulator) and the actions centred on ½
-    /// (`examples/<problem>-paper-network.toml`).
+    /// The paper's network for every method: logistic units, a bias input (0.5, as in the
+    /// lab's double pole; 1.0 for the swarm, as in its robot simulator) and the actions
+    /// centred on ½ (`examples/<problem>-paper-network.toml`); SSS's weights in ±8.
     Paper,
 }
 
 impl NetworkSetUp {
     /// Every set-up by name.
-    pub const ALL: [(&'static str, NetworkSetUp); 2] =
-        [("rone", NetworkSetUp::Rone), ("paper", NetworkSetUp::Paper)];
+    pub const ALL: [(&'static str, NetworkSetUp); 3] = [
+        ("by-method", NetworkSetUp::ByMethod),
+        ("rone", NetworkSetUp::Rone),
+        ("paper", NetworkSetUp::Paper),
+    ];
 
-    /// The `[controller]` settings of this set-up in `study`, as `key=value`.
-    pub fn settings(self, study: Study) -> Vec<String> {
+    /// The settings of this set-up for the method `name` (its `algorithm.name`) in
+    /// `study`, as `key=value`; none for NEAT.
+    pub fn settings(self, study: Study, name: &str) -> Vec<String> {
+        let papers_network = || {
+            let bias = if study == Study::Swarm { "1.0" } else { "0.5" };
+            vec![
+                "controller.activation=\"logistic\"".into(),
+                "controller.output_activation=\"logistic\"".into(),
+                format!("controller.bias_input={bias}"),
+                "controller.action=\"centred\"".into(),
+            ]
+        };
+        match (self, name) {
+            (_, "neat") | (NetworkSetUp::Rone, _) => Vec::new(),
+            (NetworkSetUp::Paper, _) | (NetworkSetUp::ByMethod, "cmaes") => papers_network(),
+            (NetworkSetUp::ByMethod, "sss") => vec!["algorithm.weight_range=1.0".into()],
+            (NetworkSetUp::ByMethod, _) => Vec::new(),
+        }
+    }
+
+    /// What the default results folder's name holds after the study's name.
+    fn folder_suffix(self) -> &'static str {
         match self {
-            NetworkSetUp::Rone => Vec::new(),
-            NetworkSetUp::Paper => {
-                let bias = if study == Study::Swarm { "1.0" } else { "0.5" };
-                vec![
-                    "controller.activation=\"logistic\"".into(),
-                    "controller.output_activation=\"logistic\"".into(),
-                    format!("controller.bias_input={bias}"),
-                    "controller.action=\"centred\"".into(),
-                ]
-            }
+            NetworkSetUp::ByMethod => "",
+            NetworkSetUp::Rone => "-rone-network",
+            NetworkSetUp::Paper => "-paper-network",
         }
     }
 }
@@ -509,7 +530,8 @@ pub struct Reproduction {
     pub scale: f64,
     /// Runs per cell; `None`: the paper's ([`Study::replications`]).
     pub replications: Option<usize>,
-    /// The results folder; `None`: `studies/STUDY-scaleSCALE`.
+    /// The results folder; `None`: `studies/STUDY-scaleSCALE` (with `-rone-network` or
+    /// `-paper-network` after STUDY for those set-ups).
     pub out: Option<PathBuf>,
     /// Runs at a time, 0 = one per core.
     pub jobs: usize,
@@ -518,7 +540,7 @@ pub struct Reproduction {
     /// Move a run folder of another experiment aside and run it again
     /// ([`SweepOptions::redo_foreign`]).
     pub redo_foreign: bool,
-    /// The network of the methods other than NEAT.
+    /// The set-up of the methods other than NEAT.
     pub network: NetworkSetUp,
 }
 
@@ -617,11 +639,11 @@ pub fn reproduce(
         ));
     }
     let out = options.out.clone().unwrap_or_else(|| {
-        let network = match options.network {
-            NetworkSetUp::Rone => "",
-            NetworkSetUp::Paper => "-paper-network",
-        };
-        PathBuf::from("studies").join(format!("{}{network}-scale{scale}", study.name()))
+        PathBuf::from("studies").join(format!(
+            "{}{}-scale{scale}",
+            study.name(),
+            options.network.folder_suffix()
+        ))
     });
     let jobs =
         threads_or_cores(jobs).map_err(|e| ReproduceError::Invalid(format!("--jobs: {e}")))?;
@@ -654,12 +676,10 @@ pub fn reproduce(
     }
     let sweep = Sweep::load(&text, &sweep_path)?;
     sweep.prepare(&out)?;
-    let mut description = serde_json::json!({
-        "study": study, "scale": scale, "replications": replications
+    let description = serde_json::json!({
+        "study": study, "scale": scale, "replications": replications,
+        "network": options.network,
     });
-    if options.network != NetworkSetUp::Rone {
-        description["network"] = serde_json::json!(options.network);
-    }
     {
         let _lock = lock_sweep_folder(&out)?;
         write_atomically(&sweep_path, text.as_bytes(), &SWEEP_FILE_KIND)?;
@@ -798,10 +818,53 @@ mod tests {
             let path = examples.join(format!("{problem}-paper-network.toml"));
             let text = std::fs::read_to_string(&path).unwrap();
             let example = Experiment::load(&text, &path.display().to_string(), &[]).unwrap();
-            let settings = NetworkSetUp::Paper.settings(study);
+            let settings = NetworkSetUp::Paper.settings(study, "cmaes");
             let set = Experiment::load(&text, "set", &settings).unwrap();
             let (example, set) = (example.encoding.network(), set.encoding.network());
             assert_eq!(example.map(units), set.map(units), "{problem}");
+        }
+    }
+
+    #[test]
+    fn by_default_each_method_gets_the_set_up_that_reproduces_its_row() {
+        use rone::config::Algorithm;
+        use rone::net::Activation;
+        assert_eq!(NetworkSetUp::default(), NetworkSetUp::ByMethod);
+        let dir = tempfile::tempdir().unwrap();
+        for study in [Study::Figures, Study::Car, Study::Swarm] {
+            if let Some((name, base)) = study.base_experiment() {
+                std::fs::write(dir.path().join(name), base).unwrap();
+            }
+            let text = study.sweep(0.01, 1, NetworkSetUp::ByMethod);
+            let sweep = Sweep::load(&text, &dir.path().join("sweep.toml")).unwrap();
+            assert_eq!(sweep.runs.len(), 5);
+            for (run, e) in &sweep.runs {
+                let units = e.encoding.network().map(|spec| spec.activation);
+                match &e.algorithm {
+                    Algorithm::Cmaes { .. } => assert_eq!(units, Some(Activation::Logistic)),
+                    Algorithm::Sss { params } => {
+                        assert_eq!(units, Some(Activation::Tanh));
+                        assert_eq!(params.weight_range, 1.0);
+                    }
+                    Algorithm::Neat { .. } => assert_eq!(units, None),
+                    _ => assert_eq!(units, Some(Activation::Tanh), "{}", run.name),
+                }
+            }
+        }
+        // The other two set-ups: one network for every method, SSS in the paper's ±8.
+        for (set_up, activation) in [
+            (NetworkSetUp::Rone, Activation::Tanh),
+            (NetworkSetUp::Paper, Activation::Logistic),
+        ] {
+            let text = Study::Figures.sweep(0.01, 1, set_up);
+            for (_, e) in &Sweep::load(&text, Path::new("s.toml")).unwrap().runs {
+                if let Some(spec) = e.encoding.network() {
+                    assert_eq!(spec.activation, activation);
+                }
+                if let Algorithm::Sss { params } = &e.algorithm {
+                    assert_eq!(params.weight_range, 8.0);
+                }
+            }
         }
     }
 

@@ -125,7 +125,7 @@ fn the_study_sweep_files_in_examples_are_what_reproduce_runs() {
             .join(file);
         assert_eq!(
             std::fs::read_to_string(&path).unwrap(),
-            study.sweep(1.0, study.replications(), NetworkSetUp::Rone),
+            study.sweep(1.0, study.replications(), NetworkSetUp::default()),
             "{file} differs from what rone reproduce writes: regenerate it"
         );
     }
