@@ -629,7 +629,7 @@ fn the_figures_study_runs_once_for_its_three_figures() {
     // The paper's network: a study of its own, recorded in its folder; NEAT keeps its
     // own networks.
     let paper = [&["reproduce", "fig6", "--network", "paper"][..], &args].concat();
-    fails_with(&rone(&paper, p), &["another sweep"]);
+    fails_with(&rone(&paper, p), &["figs", "--network by-method"]);
     let mut paper = paper;
     *paper.last_mut().unwrap() = "figs-paper";
     let output = rone(&paper, p);
@@ -646,6 +646,20 @@ fn the_figures_study_runs_once_for_its_three_figures() {
         &rone(&["reproduce", "fig6", "--network", "lab"], p),
         &["lab", "by-method", "rone", "paper"],
     );
+    // The same study with another set-up in its folder is named with the option that
+    // resumes it, and the folder is left as it was; so is a folder of a rone that
+    // recorded no set-up (every study then ran rone's network).
+    let before = std::fs::read_to_string(p.join("figs-paper/sweep.toml")).unwrap();
+    let default = [&["reproduce", "fig6"][..], &args[..5], &["figs-paper"]].concat();
+    fails_with(&rone(&default, p), &["figs-paper", "--network paper"]);
+    let now = std::fs::read_to_string(p.join("figs-paper/sweep.toml")).unwrap();
+    assert_eq!(now, before);
+    let study_json = p.join("figs-paper/study.json");
+    let mut recorded: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&study_json).unwrap()).unwrap();
+    recorded.as_object_mut().unwrap().remove("network");
+    std::fs::write(&study_json, recorded.to_string()).unwrap();
+    fails_with(&rone(&default, p), &["figs-paper", "--network rone"]);
 }
 
 /// Whether TORCS is installed; outside CI (`CI=true`), a test that needs it says so and

@@ -503,6 +503,15 @@ impl NetworkSetUp {
         }
     }
 
+    /// The set-up's name, as `--network` takes it.
+    pub fn name(self) -> &'static str {
+        NetworkSetUp::ALL
+            .iter()
+            .find(|(_, set_up)| *set_up == self)
+            .map(|(name, _)| *name)
+            .expect("every set-up is named")
+    }
+
     /// What the default results folder's name holds after the study's name.
     fn folder_suffix(self) -> &'static str {
         match self {
@@ -590,6 +599,56 @@ pub enum ReproduceError {
     /// The report could not be made.
     #[error(transparent)]
     Report(#[from] ReportError),
+    /// The folder holds this study with another set-up.
+    #[error(
+        "{}: holds this study with --network {recorded} (its study.json); give \
+         --network {recorded} to resume it, or another --out",
+        folder.display()
+    )]
+    OtherSetUp {
+        /// The study's folder.
+        folder: PathBuf,
+        /// The set-up its `study.json` records.
+        recorded: &'static str,
+    },
+}
+
+/// What a study folder's `study.json` says of the set-up it was made with.
+#[derive(Deserialize)]
+struct RecordedSetUp {
+    /// The study.
+    study: Study,
+    /// Its set-up; a `study.json` without one was written when every study ran rone's
+    /// network.
+    #[serde(default = "rones_network")]
+    network: NetworkSetUp,
+}
+
+/// The set-up of a study folder that records none.
+fn rones_network() -> NetworkSetUp {
+    NetworkSetUp::Rone
+}
+
+/// Refuses to run `study` with `set_up` in `folder` if the folder's `study.json` records
+/// the same study with another set-up (whose runs the sweep would otherwise report as
+/// another sweep's, without saying which option resumes them).
+fn check_set_up(folder: &Path, study: Study, set_up: NetworkSetUp) -> Result<(), ReproduceError> {
+    let Ok(text) = read_text(
+        &folder.join("study.json"),
+        "a study description",
+        RESULT_LIMIT,
+    ) else {
+        return Ok(());
+    };
+    match serde_json::from_str::<RecordedSetUp>(&text) {
+        Ok(recorded) if recorded.study == study && recorded.network != set_up => {
+            Err(ReproduceError::OtherSetUp {
+                folder: folder.to_path_buf(),
+                recorded: recorded.network.name(),
+            })
+        }
+        _ => Ok(()),
+    }
 }
 
 /// A study's sweep file, as [`Study::sweep`] writes it.
@@ -653,6 +712,7 @@ pub fn reproduce(
     // Every file the study writes is checked before the first is written.
     check_writable(&sweep_path, &SWEEP_FILE_KIND)?;
     check_writable(&study_path, &STUDY_KIND)?;
+    check_set_up(&out, study, options.network)?;
     let base = study
         .base_experiment()
         .map(|(name, base)| (out.join(name), base));
