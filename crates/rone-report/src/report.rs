@@ -24,7 +24,7 @@
 use crate::figures::{
     BoxCategory, Curve, FigureError, band_plot, box_plot, grouped_bars, write_figure,
 };
-use crate::reproduce::{PaperEntry, PaperTable, Study, TABLE3_INFERNO, Table3};
+use crate::reproduce::{NetworkSetUp, PaperEntry, PaperTable, Study, TABLE3_INFERNO, Table3};
 use crate::stats::{CellSummary, Comparison, StatsError, pairwise};
 use rone::files::{
     FileKind, RESULT_LIMIT, ReadError, WriteError, check_writable, read_text, write_atomically,
@@ -203,13 +203,28 @@ fn describe_json_error(e: serde_path_to_error::Error<serde_json::Error>) -> Stri
 
 /// What `study.json` holds.
 #[derive(Deserialize)]
-struct StudyFile {
-    study: Study,
+pub(crate) struct StudyFile {
+    /// The study.
+    pub(crate) study: Study,
+    /// Its set-up; a `study.json` without one was written when every study ran rone's
+    /// network.
+    #[serde(default = "rones_network")]
+    pub(crate) network: NetworkSetUp,
+}
+
+/// The set-up of a study folder that records none.
+fn rones_network() -> NetworkSetUp {
+    NetworkSetUp::Rone
+}
+
+/// A folder's `study.json`, if it has one.
+pub(crate) fn study_file(dir: &Path) -> Result<Option<StudyFile>, ReportError> {
+    optional_json(dir, "study.json", "a study description")
 }
 
 /// The study a folder was made for, from its `study.json`.
 fn study_of(dir: &Path) -> Result<Option<Study>, ReportError> {
-    Ok(optional_json::<StudyFile>(dir, "study.json", "a study description")?.map(|s| s.study))
+    Ok(study_file(dir)?.map(|s| s.study))
 }
 
 /// The paper's entry for a cell with `settings`, if it is one of `table`'s.

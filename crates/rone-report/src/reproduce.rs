@@ -613,35 +613,12 @@ pub enum ReproduceError {
     },
 }
 
-/// What a study folder's `study.json` says of the set-up it was made with.
-#[derive(Deserialize)]
-struct RecordedSetUp {
-    /// The study.
-    study: Study,
-    /// Its set-up; a `study.json` without one was written when every study ran rone's
-    /// network.
-    #[serde(default = "rones_network")]
-    network: NetworkSetUp,
-}
-
-/// The set-up of a study folder that records none.
-fn rones_network() -> NetworkSetUp {
-    NetworkSetUp::Rone
-}
-
 /// Refuses to run `study` with `set_up` in `folder` if the folder's `study.json` records
 /// the same study with another set-up (whose runs the sweep would otherwise report as
 /// another sweep's, without saying which option resumes them).
 fn check_set_up(folder: &Path, study: Study, set_up: NetworkSetUp) -> Result<(), ReproduceError> {
-    let Ok(text) = read_text(
-        &folder.join("study.json"),
-        "a study description",
-        RESULT_LIMIT,
-    ) else {
-        return Ok(());
-    };
-    match serde_json::from_str::<RecordedSetUp>(&text) {
-        Ok(recorded) if recorded.study == study && recorded.network != set_up => {
+    match crate::report::study_file(folder) {
+        Ok(Some(recorded)) if recorded.study == study && recorded.network != set_up => {
             Err(ReproduceError::OtherSetUp {
                 folder: folder.to_path_buf(),
                 recorded: recorded.network.name(),
