@@ -8,6 +8,7 @@ use numpy::PyArray1;
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use rone::body::{ControllerBody, NetworkController};
+use rone::config::ControllerConfig;
 use rone::controller::{ControllerError, ControllerFile};
 use rone::net::{Controller, NetworkKind, NetworkSpec};
 use std::path::PathBuf;
@@ -47,40 +48,32 @@ fn named<T: serde::de::DeserializeOwned>(key: &str, name: &str, allowed: &str) -
     })
 }
 
-/// The shape of a fixed network from its parts, with tanh units, checked as an
-/// experiment's is; `bias_input` as the key `controller.bias_input`.
+/// `name` as a network kind, or a ValueError naming what is allowed.
+fn parse_kind(name: &str) -> PyResult<NetworkKind> {
+    name.parse()
+        .map_err(|e: String| PyValueError::new_err(format!("rone.Network: kind: {e}")))
+}
+
+/// The network of `controller` (the keys of the same names) for `inputs` and `outputs`,
+/// checked by the library's own checks of a `[controller]` section; `hidden` as the
+/// key holds it (a count beyond i64 saturates, and is refused as too large).
 fn spec(
-    kind: &str,
     inputs: usize,
     hidden: usize,
     outputs: usize,
-    bias_input: Option<f64>,
+    controller: ControllerConfig,
 ) -> PyResult<NetworkSpec> {
-    let kind: NetworkKind = kind
-        .parse()
-        .map_err(|e: String| PyValueError::new_err(format!("rone.Network: kind: {e}")))?;
     if inputs == 0 || outputs == 0 {
         return Err(PyValueError::new_err(
             "rone.Network: a network needs at least one input and one output",
         ));
     }
-    if hidden == 0 && !NetworkSpec::allows_no_hidden(kind) {
-        return Err(PyValueError::new_err(format!(
-            "rone.Network: hidden = 0 is not allowed for a {kind} network: expected at least 1"
-        )));
+    ControllerConfig {
+        hidden: i64::try_from(hidden).unwrap_or(i64::MAX),
+        ..controller
     }
-    if let Some(value) = bias_input.filter(|v| !v.is_finite()) {
-        return Err(PyValueError::new_err(format!(
-            "rone.Network: bias_input = {value} is not allowed: expected a finite number"
-        )));
-    }
-    let spec = NetworkSpec {
-        bias_input,
-        ..NetworkSpec::new(kind, inputs, hidden, outputs)
-    };
-    spec.check_size()
-        .map_err(|why| PyValueError::new_err(format!("rone.Network: {why}")))?;
-    Ok(spec)
+    .network(inputs, outputs, "rone.Network")
+    .map_err(|why| PyValueError::new_err(why.to_string()))
 }
 
 #[pymethods]
@@ -104,12 +97,15 @@ impl PyNetwork {
         action: &str,
     ) -> PyResult<Self> {
         const ACTIVATIONS: &str = "tanh, logistic or linear";
-        let network = NetworkSpec {
+        let controller = ControllerConfig {
+            kind: parse_kind(kind)?,
             activation: named("activation", activation, ACTIVATIONS)?,
             output_activation: named("output_activation", output_activation, ACTIVATIONS)?,
+            bias_input,
             action: named("action", action, "identity or centred")?,
-            ..spec(kind, inputs, hidden, outputs, bias_input)?
+            ..ControllerConfig::default()
         };
+        let network = spec(inputs, hidden, outputs, controller)?;
         let parameters = float_vector(parameters, "rone.Network: parameters")?;
         check_length(
             &parameters,
@@ -153,7 +149,13 @@ impl PyNetwork {
         outputs: usize,
         bias_input: Option<f64>,
     ) -> PyResult<usize> {
-        Ok(spec(kind, inputs, hidden, outputs, bias_input)?.parameter_count())
+        let controller = ControllerConfig {
+            kind: parse_kind(kind)?,
+            bias_input,
+            ..ControllerConfig::default()
+        };
+        let network = spec(inputs, hidden, outputs, controller)?;
+        Ok(network.parameter_count())
     }
 
     /// Sets the state to its start, as at the beginning of an episode.

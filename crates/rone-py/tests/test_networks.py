@@ -116,7 +116,7 @@ def test_a_network_is_refused_with_a_clear_error():
         rone.Network("fully-recurrent", 3, 10, 1, [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="kind"):
         rone.Network("convolutional", 3, 10, 1, np.zeros(165))
-    with pytest.raises(ValueError, match="hidden = 0 is not allowed for a elman network"):
+    with pytest.raises(ValueError, match="controller.hidden = 0 is not allowed: expected at least 1 hidden neurons for a elman network"):
         rone.Network("elman", 3, 0, 1, np.zeros(5))
     with pytest.raises(ValueError, match="activation = \"relu\" is not allowed"):
         rone.Network("feed-forward", 1, 1, 1, np.zeros(4), activation="relu")
