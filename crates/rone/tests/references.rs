@@ -1,10 +1,10 @@
 //! The optimizers on the standard test functions in 10 dimensions, against the reference
-//! medians of spec/algorithms.md (evaluations to f ≤ 1e-8 over 25 seeds; x0 = 0.5·1 for
-//! sphere and ellipsoid, 0 for Rosenbrock; σ0 = 0.5; the default λ and learning rates),
-//! through the same code that `rone functions` runs.
+//! medians of the guide's table (docs/algorithms.md, "Checking an algorithm": purecma for
+//! CMA-ES, a transcription of the JMLR algorithms for the NES; evaluations to f ≤ 1e-8
+//! over 25 seeds; x0 = 0.5·1 for sphere and ellipsoid, 0 for Rosenbrock; σ0 = 0.5; the
+//! default λ and learning rates), through the same code that `rone functions` runs.
 //!
-//! The tolerance is ±10% of the reference median: the spec's bound for a correct
-//! transcription. Over 25 seeds the median's own spread is a few percent, so a faithful
+//! The tolerance is ±10% of the reference median, the bound the guide states. Over 25 seeds the median's own spread is a few percent, so a faithful
 //! implementation passes, while a wrong learning rate, weight or update (each of which
 //! moves these numbers by far more) fails. The seeds are fixed, so the test is
 //! deterministic.
