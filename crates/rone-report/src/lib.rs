@@ -10,8 +10,6 @@
 //! [`trace`]: a car's lap in TORCS as a picture; [`replay`]: an episode as an animated
 //! page; [`figures`]: the plots, as SVG and PNG.
 
-#![warn(missing_docs)]
-
 pub mod figures;
 pub mod replay;
 pub mod report;

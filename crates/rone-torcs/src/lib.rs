@@ -25,8 +25,6 @@
 //!
 //! Licence: GPL-2.0-or-later, as TORCS, into which it is loaded.
 
-#![warn(missing_docs)]
-
 pub mod drive;
 pub mod layout;
 

@@ -23,8 +23,6 @@
 //! and their benchmark) and [`classic`] (the classic protocol: runs until solved on the
 //! double poles and XOR).
 
-#![warn(missing_docs)]
-
 pub mod aggregation;
 pub mod body;
 pub mod checkpoint;
