@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 /// Why the ranks of a job could not work together.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum MpiError {
     /// A rank could not take the work.
     #[error("rank {rank}: {why}")]

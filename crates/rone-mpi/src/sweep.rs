@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 /// Why a sweep over ranks did not finish.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepRanksError {
     /// The sweep (or one of rank 0's own runs) failed, or it was stopped.
     #[error(transparent)]

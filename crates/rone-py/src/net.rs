@@ -244,7 +244,8 @@ impl PyNetwork {
 pub fn load_controller(path: PathBuf) -> PyResult<PyNetwork> {
     let (file, _) = ControllerFile::read(&path).map_err(|e| match e {
         ControllerError::Read(_) => PyOSError::new_err(e.to_string()),
-        ControllerError::Format { .. } => PyValueError::new_err(e.to_string()),
+        // What the file holds (its format, its values): a ValueError.
+        _ => PyValueError::new_err(e.to_string()),
     })?;
     let mut record = serde_json::to_value(&file).expect("a controller file serialises");
     if let serde_json::Value::Object(keys) = &mut record {

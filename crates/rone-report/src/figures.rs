@@ -26,6 +26,7 @@ pub(crate) const FAMILY: &str = "DejaVu Sans";
 
 /// Why a figure could not be made.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum FigureError {
     /// Drawing failed.
     #[error("cannot draw the figure: {0}")]

@@ -37,6 +37,7 @@ pub fn html(replay: &serde_json::Value, title: &str) -> String {
 
 /// Why an episode could not be replayed.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReplayError {
     /// The controller file could not be used.
     #[error(transparent)]

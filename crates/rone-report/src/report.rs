@@ -302,6 +302,7 @@ impl BesideThePaper {
 
 /// Why a report could not be made.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReportError {
     /// The folder is not a sweep's.
     #[error(transparent)]

@@ -566,6 +566,7 @@ pub struct Reproduced {
 
 /// Why a study could not be reproduced.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ReproduceError {
     /// An option is outside what is allowed.
     #[error("{0}")]

@@ -70,6 +70,7 @@ pub struct Comparison {
 
 /// Why a test could not be made.
 #[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum StatsError {
     /// A group has no values.
     #[error("group {0:?} has no values")]

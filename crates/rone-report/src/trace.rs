@@ -279,6 +279,7 @@ const TRACE_KIND: FileKind = FileKind::starting_with("a lap's trace", "kind,a,b,
 
 /// Why a lap could not be drawn.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum LapError {
     /// The controller file could not be used.
     #[error(transparent)]

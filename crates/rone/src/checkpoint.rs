@@ -94,6 +94,7 @@ pub struct Checkpoint {
 
 /// Why a checkpoint could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum CheckpointError {
     /// The file could not be read or written.
     #[error(transparent)]

@@ -126,6 +126,7 @@ fn non_finite_hint(text: &str, error: &serde_json::Error) -> &'static str {
 
 /// Why a controller file could not be used.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ControllerError {
     /// The file could not be read.
     #[error(transparent)]
@@ -277,6 +278,7 @@ pub struct EpisodeScore {
 
 /// Why a saved controller could not be evaluated.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum EvaluationError {
     /// The controller file could not be used.
     #[error(transparent)]

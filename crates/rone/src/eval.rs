@@ -97,6 +97,7 @@ impl Returns {
 
 /// Why a matrix of episodes could not be filled.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum EvaluationError {
     /// An episode could not be run.
     #[error(transparent)]

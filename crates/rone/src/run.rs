@@ -72,6 +72,7 @@ use std::time::Instant;
 
 /// Why a run could not go on.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum RunError {
     /// The output folder could not be written.
     #[error("{path}: {source}")]

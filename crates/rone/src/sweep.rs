@@ -85,6 +85,7 @@ pub const FORMAT: &str = "rone-sweep/1";
 
 /// Why a sweep could not be expanded or run.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum SweepError {
     /// A file could not be read or written.
     #[error("{path}: {source}")]

@@ -40,6 +40,7 @@ use serde::{Deserialize, Serialize};
 
 /// A mistake in an experiment file or an override.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum ConfigError {
     /// The text is not valid TOML.
     #[error("{origin}: not valid TOML: {message}")]

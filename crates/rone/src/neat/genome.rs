@@ -57,6 +57,7 @@ pub struct Genome {
 
 /// Why a genome (read from a file) is not a valid one.
 #[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum GenomeError {
     /// Two nodes share an id, or the nodes are not in id order.
     #[error("node {0} appears twice or out of order (nodes must be listed by increasing id)")]
