@@ -27,7 +27,7 @@ use crate::optim::shaping::ranking;
 use crate::problems::classic::{
     SOLVED_STEPS, STANDARD_START, balances, classic_pole, generalisation, gruau_fitness,
 };
-use crate::problems::double_pole::{DoublePole, Variant};
+use crate::problems::double_pole::{DoublePole, DoublePoleVariant};
 use crate::search::{AnySearch, Encoding, NeatSpec, Search};
 use crate::seed::stream;
 use rayon::prelude::*;
@@ -245,8 +245,8 @@ impl Classic {
 
     fn one_run(&self, seed: u64) -> ClassicRun {
         let variant = match self.task {
-            Task::Dpnv => Variant::ClassicNonmarkov,
-            Task::Dpv | Task::Xor => Variant::ClassicMarkov,
+            Task::Dpnv => DoublePoleVariant::ClassicNonmarkov,
+            Task::Dpv | Task::Xor => DoublePoleVariant::ClassicMarkov,
         };
         let poles = Poles {
             long: classic_pole(variant, SOLVED_STEPS),

@@ -279,7 +279,7 @@ pub struct EpisodeScore {
 /// Why a saved controller could not be evaluated.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum EvaluationError {
+pub enum ControllerEvaluationError {
     /// The controller file could not be used.
     #[error(transparent)]
     Controller(#[from] ControllerError),
@@ -303,14 +303,16 @@ pub fn evaluate(
     seed: u64,
     threads: usize,
     each: bool,
-) -> Result<Evaluation, EvaluationError> {
+) -> Result<Evaluation, ControllerEvaluationError> {
     if !(1..=crate::config::MAX_EPISODES as usize).contains(&episodes) {
-        return Err(EvaluationError::Episodes(episodes));
+        return Err(ControllerEvaluationError::Episodes(episodes));
     }
-    let threads = threads_or_cores(threads).map_err(|e| EvaluationError::Threads(e.to_string()))?;
+    let threads =
+        threads_or_cores(threads).map_err(|e| ControllerEvaluationError::Threads(e.to_string()))?;
     let (controller, problem_config) = ControllerFile::read(path)?;
     let problem = problem_config.build();
-    let evaluator = Evaluator::new(threads).map_err(|e| EvaluationError::Threads(e.to_string()))?;
+    let evaluator =
+        Evaluator::new(threads).map_err(|e| ControllerEvaluationError::Threads(e.to_string()))?;
     problem.check()?;
     let space = problem.variation_space();
     let conditions = space.eval_conditions(seed, episodes);

@@ -2,7 +2,7 @@
 //! front door (the CLI, Python, MPI) calls: a run prepared from a file, the default or a
 //! folder to resume; a saved controller post-evaluated; a sweep read from its file.
 
-use rone::controller::{ControllerFile, EvaluationError, evaluate};
+use rone::controller::{ControllerEvaluationError, ControllerFile, evaluate};
 use rone::eval::Evaluator;
 use rone::run::{Control, RunError, Start, default_folder, prepare, run_with};
 use rone::run_folder::FolderError;
@@ -197,7 +197,7 @@ fn a_saved_controller_is_evaluated_on_the_conditions_of_its_seed() {
     for episodes in [0, 10_000_000_000] {
         assert!(matches!(
             evaluate(&best, episodes, 5, 1, false),
-            Err(EvaluationError::Episodes(n)) if n == episodes
+            Err(ControllerEvaluationError::Episodes(n)) if n == episodes
         ));
     }
     let e = evaluate(&run.join("summary.json"), 10, 0, 1, false)

@@ -2,7 +2,7 @@
 //! (tests/data/dpole_reference.txt), and its episode rules.
 
 use rone::net::{Network, NetworkKind, NetworkSpec};
-use rone::problems::double_pole::{DoublePole, DoublePoleConfig, State, Variant};
+use rone::problems::double_pole::{DoublePole, DoublePoleConfig, DoublePoleVariant, State};
 use rone::problems::{Candidate, Problem};
 use rone::search::{Encoding, Genotype};
 use rone::variation::Conditions;
@@ -151,7 +151,7 @@ fn thresholds_and_non_finite_states_fail() {
 
 #[test]
 fn variants_set_the_second_pole_and_the_inputs() {
-    let classic = DoublePoleConfig::for_variant(Variant::ClassicMarkov);
+    let classic = DoublePoleConfig::for_variant(DoublePoleVariant::ClassicMarkov);
     assert_eq!(
         (
             classic.pole2_mass,
@@ -169,7 +169,9 @@ fn variants_set_the_second_pole_and_the_inputs() {
         obs.iter().zip(want).all(|(o, w)| (o - w).abs() < 1e-7),
         "{obs:?}"
     );
-    let nonmarkov = DoublePole::new(&DoublePoleConfig::for_variant(Variant::ClassicNonmarkov));
+    let nonmarkov = DoublePole::new(&DoublePoleConfig::for_variant(
+        DoublePoleVariant::ClassicNonmarkov,
+    ));
     assert_eq!(nonmarkov.observation_size(), 3);
     assert_eq!(nonmarkov.variation_space().len(), 6);
     // The classic short pole is much easier to hold than the extended one: with no force,

@@ -12,7 +12,7 @@ use rone::controller::ControllerFile;
 use rone::lanes::{Isa, Kernel, Lanes, Mask, Simd};
 use rone::net::lockstep::LaneController;
 use rone::net::{Activation, Controller, NetworkKind, NetworkSpec};
-use rone::problems::double_pole::{DoublePole, DoublePoleConfig, State, Variant};
+use rone::problems::double_pole::{DoublePole, DoublePoleConfig, DoublePoleVariant, State};
 use rone::problems::{Candidate, EpisodeError, Problem};
 use rone::run::{run, run_on};
 use rone::search::{Encoding, Genotype};
@@ -195,7 +195,7 @@ fn random_parameters(count: usize, scale: f64, seed: u64) -> Vec<f64> {
         .collect()
 }
 
-fn pole_of(variant: Variant) -> (DoublePole, u32) {
+fn pole_of(variant: DoublePoleVariant) -> (DoublePole, u32) {
     let config = DoublePoleConfig::for_variant(variant);
     (DoublePole::new(&config), config.resolved().max_steps)
 }
@@ -205,10 +205,10 @@ fn starts(pole: &DoublePole, seed: u64, count: usize) -> Vec<Conditions> {
         .sample(Sampling::Uniform, &mut stream(seed, "starts", 0), count)
 }
 
-const VARIANTS: [Variant; 3] = [
-    Variant::Extended,
-    Variant::ClassicMarkov,
-    Variant::ClassicNonmarkov,
+const VARIANTS: [DoublePoleVariant; 3] = [
+    DoublePoleVariant::Extended,
+    DoublePoleVariant::ClassicMarkov,
+    DoublePoleVariant::ClassicNonmarkov,
 ];
 const KINDS: [NetworkKind; 4] = [
     NetworkKind::FeedForward,
@@ -258,7 +258,7 @@ fn random_and_pathological_controllers_match_the_scalar_episodes() {
 /// on every kind, random and saturated.
 #[test]
 fn the_papers_units_match_the_scalar_episodes() {
-    let (pole, max_steps) = pole_of(Variant::Extended);
+    let (pole, max_steps) = pole_of(DoublePoleVariant::Extended);
     let starts = starts(&pole, 40, 2_000);
     for (k, kind) in KINDS.into_iter().enumerate() {
         let spec = NetworkSpec {
@@ -504,7 +504,7 @@ impl Controller for Constant {
 
 #[test]
 fn the_golden_trajectories_come_out_of_every_backend() {
-    let (pole, max_steps) = pole_of(Variant::Extended);
+    let (pole, max_steps) = pole_of(DoublePoleVariant::Extended);
     // The reference file's final rows: each case fails on this step.
     let golden_ends = [37, 14, 10];
     for (isa, width) in Isa::available()

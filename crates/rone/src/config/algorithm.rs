@@ -15,7 +15,7 @@ use super::{ConfigError, deserialize_section, parse_value, take_name};
 use crate::neat::genome::{GenomeParams, WeightScheme};
 use crate::neat::population::{Neat, NeatParams};
 use crate::net::NetworkSpec;
-use crate::optim::restarts::Start;
+use crate::optim::restarts::RestartPoint;
 use crate::optim::{
     Cmaes, CmaesParams, Mutation, OpenAiEs, OpenAiEsParams, Optimizer, RestartParams,
     RestartStrategy, Restarting, Snes, SnesParams, Sss, SssParams, Termination, Variant, Xnes,
@@ -808,8 +808,8 @@ impl Algorithm {
                     None => AnySearch::Cmaes(first),
                     Some(restarts) => {
                         let start = match start {
-                            Some(x0) => Start::Fixed(x0.to_vec()),
-                            None => Start::Uniform(*init_range),
+                            Some(x0) => RestartPoint::Fixed(x0.to_vec()),
+                            None => RestartPoint::Uniform(*init_range),
                         };
                         AnySearch::RestartingCmaes(Box::new(Restarting::new(
                             first,

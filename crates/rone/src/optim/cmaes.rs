@@ -505,7 +505,7 @@ mod tests {
 
     #[test]
     fn an_evaluated_centre_is_the_mean_and_is_not_told() {
-        use crate::optim::restarts::{RestartParams, RestartStrategy, Restarting, Start};
+        use crate::optim::restarts::{RestartParams, RestartPoint, RestartStrategy, Restarting};
         use crate::seed::stream;
         let n = 6;
         let mut params = CmaesParams::defaults(n, Variant::Textbook);
@@ -533,7 +533,7 @@ mod tests {
         let restarting = Restarting::new(
             cma.clone(),
             RestartParams::defaults(RestartStrategy::Ipop),
-            Start::Fixed(vec![0.5; n]),
+            RestartPoint::Fixed(vec![0.5; n]),
         );
         assert_eq!(restarting.extra_candidate(), Some(cma.mean.clone()));
     }

@@ -200,7 +200,7 @@ pub trait Restartable: Optimizer + Clone {
 /// Where a restart starts.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Start {
+pub enum RestartPoint {
     /// Always this point.
     Fixed(Vec<f64>),
     /// A new point uniform in ±this half-width.
@@ -392,7 +392,7 @@ pub struct Restarting<O> {
     /// The settings.
     pub params: RestartParams,
     /// Where restarts start.
-    start: Start,
+    start: RestartPoint,
     /// λ₀ of the first run.
     first_population: usize,
     /// σ₀ of the first run.
@@ -424,7 +424,7 @@ pub struct Restarting<O> {
 
 impl<O: Restartable> Restarting<O> {
     /// The search `first` (its first run), restarted as `params` says from `start`.
-    pub fn new(first: O, params: RestartParams, start: Start) -> Self {
+    pub fn new(first: O, params: RestartParams, start: RestartPoint) -> Self {
         let n = first.centre().len();
         let population = first.population();
         Restarting {
@@ -456,8 +456,8 @@ impl<O: Restartable> Restarting<O> {
         }
         let n = fresh.search.centre().len();
         let start_fits = match &self.start {
-            Start::Fixed(x0) => x0.len() == n,
-            Start::Uniform(_) => true,
+            RestartPoint::Fixed(x0) => x0.len() == n,
+            RestartPoint::Uniform(_) => true,
         };
         if !start_fits {
             return Err("its restart point is not of the experiment's dimension".into());
@@ -498,8 +498,8 @@ impl<O: Restartable> Restarting<O> {
         };
         let population = population.max(2);
         let mean = match &self.start {
-            Start::Fixed(x0) => x0.clone(),
-            Start::Uniform(r) => (0..n).map(|_| r * rng.random_range(-1.0..=1.0)).collect(),
+            RestartPoint::Fixed(x0) => x0.clone(),
+            RestartPoint::Uniform(r) => (0..n).map(|_| r * rng.random_range(-1.0..=1.0)).collect(),
         };
         let first_limit = self
             .params
@@ -671,7 +671,7 @@ mod tests {
         let mut restarting = Restarting::new(
             first,
             RestartParams::defaults(RestartStrategy::Ipop),
-            Start::Fixed(vec![3.0; n]),
+            RestartPoint::Fixed(vec![3.0; n]),
         );
         for g in 0..100 {
             let x = restarting.ask(&mut stream(1, "ask", g));
@@ -819,7 +819,7 @@ mod tests {
             Restarting::new(
                 first,
                 RestartParams::defaults(strategy),
-                Start::Uniform(1.0),
+                RestartPoint::Uniform(1.0),
             )
         };
         // n = 21 and 22 have the same λ (13): only the shapes tell them apart.
@@ -860,7 +860,7 @@ mod tests {
                 termination,
                 ..RestartParams::defaults(strategy)
             },
-            Start::Uniform(1.0),
+            RestartPoint::Uniform(1.0),
         )
     }
 

@@ -2,14 +2,14 @@
 //! Stanley protocol): balancing from the standard start, with velocities (DPV) or
 //! without (DPNV), scored by evaluations to a solution.
 //!
-//! - DPV: the classic physics ([`Variant::ClassicMarkov`]), start (0, 0, 0.07, 0, 0, 0);
+//! - DPV: the classic physics ([`DoublePoleVariant::ClassicMarkov`]), start (0, 0, 0.07, 0, 0, 0);
 //!   solved when a controller balances 100,000 steps.
-//! - DPNV: no velocity inputs ([`Variant::ClassicNonmarkov`]); evolution maximises
+//! - DPNV: no velocity inputs ([`DoublePoleVariant::ClassicNonmarkov`]); evolution maximises
 //!   Gruau's anti-jiggle fitness over 1000 steps ([`gruau_fitness`]); solved when the
 //!   generation's champion balances 100,000 steps and then 1000 steps from at least 200
 //!   of the 625 generalisation starts ([`generalisation_starts`]).
 
-use super::double_pole::{DoublePole, DoublePoleConfig, State, Variant};
+use super::double_pole::{DoublePole, DoublePoleConfig, DoublePoleVariant, State};
 use crate::net::Controller;
 
 /// The standard start: the long pole at 0.07 rad (about 4°), everything else at rest.
@@ -19,7 +19,7 @@ pub const STANDARD_START: State = [0.0, 0.0, 0.07, 0.0, 0.0, 0.0];
 pub const SOLVED_STEPS: u32 = 100_000;
 
 /// The double pole of `variant` with episodes of `max_steps`.
-pub fn classic_pole(variant: Variant, max_steps: u32) -> DoublePole {
+pub fn classic_pole(variant: DoublePoleVariant, max_steps: u32) -> DoublePole {
     DoublePole::new(&DoublePoleConfig {
         max_steps,
         ..DoublePoleConfig::for_variant(variant)
@@ -110,7 +110,7 @@ mod tests {
     fn gruau_fitness_by_hand() {
         // Doing nothing, the poles fall: t is the steps until the first failure, and
         // with t ≤ 100 the fitness is 0.1·t/1000.
-        let pole = classic_pole(Variant::ClassicNonmarkov, 1000);
+        let pole = classic_pole(DoublePoleVariant::ClassicNonmarkov, 1000);
         let t = pole.run(&mut Constant([0.0]), STANDARD_START).balanced;
         assert!(t <= 100, "{t}");
         let f = gruau_fitness(&pole, &mut Constant([0.0]), STANDARD_START);
@@ -124,7 +124,7 @@ mod tests {
         let pole = DoublePole::new(&DoublePoleConfig {
             gravity: 0.0,
             max_steps: 1000,
-            ..DoublePoleConfig::for_variant(Variant::ClassicNonmarkov)
+            ..DoublePoleConfig::for_variant(DoublePoleVariant::ClassicNonmarkov)
         });
         let start = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0];
         let mut states = Vec::new();
@@ -145,7 +145,7 @@ mod tests {
 
     #[test]
     fn balancing_is_judged_on_the_whole_episode() {
-        let pole = classic_pole(Variant::ClassicMarkov, 1000);
+        let pole = classic_pole(DoublePoleVariant::ClassicMarkov, 1000);
         assert!(balances(&pole, &mut Constant([0.0]), [0.0; 6]));
         assert!(!balances(&pole, &mut Constant([0.0]), STANDARD_START));
         assert_eq!(generalisation(&pole, &mut Constant([1.0])), 0);

@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 /// Which double-pole problem.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Variant {
+pub enum DoublePoleVariant {
     /// The paper's extended non-Markovian problem.
     #[default]
     Extended,
@@ -58,7 +58,7 @@ pub enum Variant {
 #[serde(deny_unknown_fields, default)]
 pub struct DoublePoleConfig {
     /// The variant (default `extended`).
-    pub variant: Variant,
+    pub variant: DoublePoleVariant,
     /// Cart mass M in kg (1.0).
     pub cart_mass: f64,
     /// Mass of pole 1 in kg (0.1; the paper's text says 0.5).
@@ -104,7 +104,7 @@ pub struct DoublePoleConfig {
 impl Default for DoublePoleConfig {
     fn default() -> Self {
         DoublePoleConfig {
-            variant: Variant::Extended,
+            variant: DoublePoleVariant::Extended,
             cart_mass: 1.0,
             pole1_mass: 0.1,
             pole1_half_length: 0.5,
@@ -131,7 +131,7 @@ impl Default for DoublePoleConfig {
 
 impl DoublePoleConfig {
     /// The defaults of `variant`.
-    pub fn for_variant(variant: Variant) -> Self {
+    pub fn for_variant(variant: DoublePoleVariant) -> Self {
         DoublePoleConfig {
             variant,
             ..Self::default()
@@ -141,7 +141,7 @@ impl DoublePoleConfig {
 
     /// The same configuration with the variant's values filled in.
     pub fn resolved(&self) -> Self {
-        let classic = self.variant != Variant::Extended;
+        let classic = self.variant != DoublePoleVariant::Extended;
         DoublePoleConfig {
             pole2_mass: Some(self.pole2_mass.unwrap_or(if classic { 0.01 } else { 0.05 })),
             pole2_half_length: Some(self.pole2_half_length.unwrap_or(if classic {
@@ -151,7 +151,7 @@ impl DoublePoleConfig {
             })),
             velocity_inputs: Some(
                 self.velocity_inputs
-                    .unwrap_or(self.variant == Variant::ClassicMarkov),
+                    .unwrap_or(self.variant == DoublePoleVariant::ClassicMarkov),
             ),
             ..self.clone()
         }
