@@ -817,8 +817,13 @@ fn torcs_command(command: TorcsCommand) -> Result<()> {
                 setup,
                 ..CarRacingConfig::default()
             };
-            config.validate().map_err(|(key, value, expected)| {
-                anyhow::anyhow!("--{key} {value}: expected {expected}")
+            config.validate().map_err(|invalid| {
+                anyhow::anyhow!(
+                    "--{} {}: expected {}",
+                    invalid.key,
+                    invalid.value,
+                    invalid.expected
+                )
             })?;
             let baseline = CarRacing::new(&config).inferno_baseline(
                 episodes,

@@ -2,7 +2,7 @@
 
 use crate::sweep::serve_sweep;
 use crate::transport::{POLL, Transport, next_result};
-use crate::wire::{HEARTBEAT, Matrices, Order, Report, WireGenotype, decode, encode};
+use crate::wire::{DecodeError, HEARTBEAT, Matrices, Order, Report, WireGenotype, decode, encode};
 use rone::config::Experiment;
 use rone::eval::{Episodes, EvaluationError, Returns, block_size};
 use rone::problems::{Candidate, EpisodeError, Problem};
@@ -39,6 +39,12 @@ pub enum MpiError {
     /// A rank broke the protocol.
     #[error("{0}")]
     Protocol(String),
+}
+
+impl From<DecodeError> for MpiError {
+    fn from(e: DecodeError) -> Self {
+        MpiError::Protocol(e.to_string())
+    }
 }
 
 /// The messages rank 0 sent and received, in bytes, and the matrices it spread.
@@ -99,7 +105,7 @@ pub(crate) fn enlist(
             continue;
         };
         last_heard[rank] = Instant::now();
-        match decode(&bytes, rank).map_err(MpiError::Protocol)? {
+        match decode(&bytes, rank).map_err(MpiError::from)? {
             Report::Ready { threads: t } => threads[rank] = Some(t.max(1)),
             Report::Refused { why } => return Err(MpiError::Refused { rank, why }),
             Report::Alive => {}
@@ -418,7 +424,7 @@ impl Episodes for Cluster<'_> {
                     heard[peer] = last_message;
                     let report = match decode(&bytes, rank) {
                         Ok(report) => report,
-                        Err(why) => break 'generation Err(EvaluationError::Lost(why)),
+                        Err(why) => break 'generation Err(EvaluationError::Lost(why.to_string())),
                     };
                     match report {
                         Report::Scores {
@@ -526,7 +532,7 @@ fn wait_for_order(transport: &dyn Transport) -> Result<(usize, Order), MpiError>
     loop {
         match transport.try_receive() {
             Some((rank, bytes)) => {
-                return Ok((rank, decode(&bytes, rank).map_err(MpiError::Protocol)?));
+                return Ok((rank, decode(&bytes, rank).map_err(MpiError::from)?));
             }
             None => std::thread::sleep(POLL),
         }
@@ -590,7 +596,7 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
                 active = Instant::now();
                 let order = match decode(&bytes, rank) {
                     Ok(order) => order,
-                    Err(why) => break 'serve Err(MpiError::Protocol(why)),
+                    Err(why) => break 'serve Err(MpiError::from(why)),
                 };
                 match order {
                     Order::Job {

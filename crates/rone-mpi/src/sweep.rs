@@ -142,7 +142,7 @@ pub fn sweep(
                         MpiError::Protocol(format!("rank {rank} sent {other:?} during a sweep"))
                             .into(),
                     ),
-                    Err(why) => outcome.record(usize::MAX, MpiError::Protocol(why).into()),
+                    Err(why) => outcome.record(usize::MAX, MpiError::from(why).into()),
                 }
             }
             match local_results.recv_timeout(POLL * 100) {
@@ -253,7 +253,7 @@ pub(crate) fn serve_sweep(
                             "rank {rank} sent {other:?} during a sweep"
                         )));
                     }
-                    Err(why) => break 'serve Err(MpiError::Protocol(why)),
+                    Err(why) => break 'serve Err(MpiError::from(why)),
                 }
             }
             match results.recv_timeout(POLL * 100) {

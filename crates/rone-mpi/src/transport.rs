@@ -108,7 +108,7 @@ impl Transport for Local {
 }
 
 #[cfg(feature = "mpi")]
-pub use self::mpi_transport::Mpi;
+pub use self::mpi_transport::{AlreadyInitialized, Mpi};
 
 #[cfg(feature = "mpi")]
 mod mpi_transport {
@@ -147,11 +147,16 @@ mod mpi_transport {
         }
     }
 
+    /// MPI was initialized before in this process, which it allows only once.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+    #[error("MPI is already initialized")]
+    pub struct AlreadyInitialized;
+
     impl Mpi {
-        /// Initializes MPI, or says why it cannot be.
-        pub fn init() -> Result<Self, String> {
-            let (universe, _) = mpi::initialize_with_threading(Threading::Funneled)
-                .ok_or("MPI is already initialized")?;
+        /// Initializes MPI, unless this process already has.
+        pub fn init() -> Result<Self, AlreadyInitialized> {
+            let (universe, _) =
+                mpi::initialize_with_threading(Threading::Funneled).ok_or(AlreadyInitialized)?;
             Ok(Mpi {
                 world: universe.world(),
                 sending: RefCell::new(Vec::new()),

@@ -258,9 +258,21 @@ pub fn encode<T: Serialize>(message: &T) -> Vec<u8> {
 }
 
 /// The message in `bytes` from rank `from`, or why it is not one.
-pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8], from: usize) -> Result<T, String> {
-    ciborium::from_reader(bytes)
-        .map_err(|e| format!("rank {from} sent a message that is not rone's protocol ({e})"))
+pub fn decode<T: for<'de> Deserialize<'de>>(bytes: &[u8], from: usize) -> Result<T, DecodeError> {
+    ciborium::from_reader(bytes).map_err(|e| DecodeError {
+        from,
+        why: e.to_string(),
+    })
+}
+
+/// Bytes from a rank that are not a message of rone's protocol ([`decode`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("rank {from} sent a message that is not rone's protocol ({why})")]
+pub struct DecodeError {
+    /// The rank that sent them.
+    pub from: usize,
+    /// What the CBOR decoder said.
+    pub why: String,
 }
 
 #[cfg(test)]

@@ -50,8 +50,9 @@ fn named<T: serde::de::DeserializeOwned>(key: &str, name: &str, allowed: &str) -
 
 /// `name` as a network kind, or a ValueError naming what is allowed.
 fn parse_kind(name: &str) -> PyResult<NetworkKind> {
-    name.parse()
-        .map_err(|e: String| PyValueError::new_err(format!("rone.Network: kind: {e}")))
+    name.parse().map_err(|e: rone::config::UnknownName| {
+        PyValueError::new_err(format!("rone.Network: kind: {e}"))
+    })
 }
 
 /// The network of `controller` (the keys of the same names) for `inputs` and `outputs`,

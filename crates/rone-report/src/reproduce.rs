@@ -448,9 +448,9 @@ impl Study {
 }
 
 impl std::str::FromStr for Study {
-    type Err = String;
+    type Err = rone::config::UnknownName;
 
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         rone::config::from_name("study", &Study::ALL, name)
     }
 }
@@ -523,9 +523,9 @@ impl NetworkSetUp {
 }
 
 impl std::str::FromStr for NetworkSetUp {
-    type Err = String;
+    type Err = rone::config::UnknownName;
 
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         rone::config::from_name("network", &NetworkSetUp::ALL, name)
     }
 }
@@ -1042,9 +1042,11 @@ mod tests {
         assert_eq!("table1".parse::<Study>(), Ok(Study::Table1));
         assert_eq!("fig7".parse::<Study>(), Ok(Study::Figures));
         let error = "table3".parse::<Study>().unwrap_err();
-        assert!(
-            error.contains("table2") && error.contains("fig8"),
-            "{error}"
+        assert_eq!(
+            (error.kind.as_str(), error.name.as_str()),
+            ("study", "table3")
         );
+        let listed = |name: &str| error.expected.iter().any(|n| n == name);
+        assert!(listed("table2") && listed("fig8"), "{error}");
     }
 }

@@ -40,9 +40,26 @@ pub struct Trace {
     pub car: Vec<CarPoint>,
 }
 
+/// Why a trace file's text is not a trace ([`Trace::parse`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TraceError {
+    /// A line that is not an edge or a car row.
+    #[error("line {line}: {text:?} is not a trace row")]
+    Row {
+        /// The line's number, from 1.
+        line: usize,
+        /// The line.
+        text: String,
+    },
+    /// Fewer than three track pieces, or no car step.
+    #[error("the trace has no track or no car steps")]
+    Empty,
+}
+
 impl Trace {
     /// Reads a trace file's text; the error names the line.
-    pub fn parse(text: &str) -> Result<Self, String> {
+    pub fn parse(text: &str) -> Result<Self, TraceError> {
         let mut trace = Trace {
             left: Vec::new(),
             right: Vec::new(),
@@ -50,11 +67,15 @@ impl Trace {
         };
         for (n, line) in text.lines().enumerate().skip(1) {
             let cells: Vec<&str> = line.split(',').collect();
-            let number = |i: usize| -> Result<f64, String> {
+            let not_a_row = || TraceError::Row {
+                line: n + 1,
+                text: line.into(),
+            };
+            let number = |i: usize| -> Result<f64, TraceError> {
                 cells
                     .get(i)
                     .and_then(|c| c.parse().ok())
-                    .ok_or_else(|| format!("line {}: {line:?} is not a trace row", n + 1))
+                    .ok_or_else(not_a_row)
             };
             match cells[0] {
                 "edge" => {
@@ -68,11 +89,11 @@ impl Trace {
                     speed: number(4)?,
                     distance: number(5)?,
                 }),
-                _ => return Err(format!("line {}: {line:?} is not a trace row", n + 1)),
+                _ => return Err(not_a_row()),
             }
         }
         if trace.left.len() < 3 || trace.car.is_empty() {
-            return Err("the trace has no track or no car steps".into());
+            return Err(TraceError::Empty);
         }
         Ok(trace)
     }
@@ -221,12 +242,14 @@ mod tests {
         // One lap of 628.3 m: steps 0…150.
         let lap = trace.first_lap(std::f64::consts::TAU * 100.0);
         assert_eq!(lap.len(), 151);
-        assert!(
-            Trace::parse("kind\nwheel,1,2\n")
-                .unwrap_err()
-                .contains("line 2")
+        assert_eq!(
+            Trace::parse("kind\nwheel,1,2\n"),
+            Err(TraceError::Row {
+                line: 2,
+                text: "wheel,1,2".into()
+            })
         );
-        assert!(Trace::parse("kind\n").is_err());
+        assert_eq!(Trace::parse("kind\n"), Err(TraceError::Empty));
     }
 
     #[test]
@@ -363,9 +386,9 @@ pub fn trace_lap(driver: LapDriver<'_>, start: f64, out: Option<&Path>) -> Resul
         path: raced.clone(),
         message: e.to_string(),
     })?;
-    let trace = Trace::parse(&text).map_err(|message| LapError::Trace {
+    let trace = Trace::parse(&text).map_err(|e| LapError::Trace {
         path: raced.clone(),
-        message,
+        message: e.to_string(),
     })?;
     write_atomically(&csv, text.as_bytes(), &TRACE_KIND)?;
     let who = match driver {

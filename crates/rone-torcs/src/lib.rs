@@ -98,7 +98,7 @@ fn build_controller(spec: &EpisodeSpec) -> Result<Box<dyn Controller>, String> {
         .controller
         .as_ref()
         .ok_or("the episode names no controller")?;
-    body.check()?;
+    body.check().map_err(|e| e.to_string())?;
     let encoding = body.encoding();
     if (encoding.inputs(), encoding.outputs()) != (12, 2) {
         return Err(format!(

@@ -121,21 +121,30 @@ impl From<Aggregation> for String {
     }
 }
 
-impl TryFrom<String> for Aggregation {
-    type Error = String;
+/// A text that is not an aggregation.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{text:?} is not an aggregation: expected mean, min, quantile:q (q in [0, 1]), \
+     cvar:a (a in (0, 1]) or mean-minus-std:k (k ≥ 0)"
+)]
+pub struct InvalidAggregation {
+    /// The text given.
+    pub text: String,
+}
 
-    fn try_from(text: String) -> Result<Self, String> {
+impl TryFrom<String> for Aggregation {
+    type Error = InvalidAggregation;
+
+    fn try_from(text: String) -> Result<Self, InvalidAggregation> {
         text.parse()
     }
 }
 
 impl std::str::FromStr for Aggregation {
-    type Err = String;
+    type Err = InvalidAggregation;
 
-    fn from_str(text: &str) -> Result<Self, String> {
-        let expected = "expected mean, min, quantile:q (q in [0, 1]), cvar:a (a in (0, 1]) \
-                        or mean-minus-std:k (k ≥ 0)";
-        let bad = || format!("{text:?} is not an aggregation: {expected}");
+    fn from_str(text: &str) -> Result<Self, InvalidAggregation> {
+        let bad = || InvalidAggregation { text: text.into() };
         let (name, argument) = match text.split_once(':') {
             Some((name, value)) => (name, Some(value.trim().parse::<f64>().map_err(|_| bad())?)),
             None => (text, None),
@@ -207,7 +216,8 @@ mod tests {
             "quantile:nan",
         ] {
             let e = text.parse::<Aggregation>().unwrap_err();
-            assert!(e.contains(text) && e.contains("cvar:a"), "{e}");
+            assert_eq!(e.text, text);
+            assert!(e.to_string().contains("cvar:a"), "{e}");
         }
     }
 }

@@ -4,9 +4,9 @@
 //! file, so that a problem may use it: the car problem hands a body to the driver module
 //! inside TORCS.
 
-use crate::neat::genome::Genome;
+use crate::neat::genome::{Genome, GenomeError};
 use crate::neat::network::NeatNetwork;
-use crate::net::NetworkSpec;
+use crate::net::{NetworkSizeError, NetworkSpec};
 use crate::search::{Encoding, Genotype, NeatSpec};
 use serde::{Deserialize, Serialize};
 
@@ -112,29 +112,24 @@ impl ControllerBody {
     }
 
     /// Checks that the genotype fits the network (parameter count, finite values, a
-    /// well-formed genome with its own activation order); the reason if not.
-    pub fn check(&self) -> Result<(), String> {
+    /// well-formed genome with its own activation order).
+    pub fn check(&self) -> Result<(), GenotypeError> {
         match self {
             ControllerBody::Network(NetworkController {
                 network,
                 parameters,
             }) => {
-                network
-                    .check_size()
-                    .map_err(|e| format!("its network is too large: {e}"))?;
+                network.check_size()?;
                 let expected = network.parameter_count();
                 if parameters.len() != expected {
-                    return Err(format!(
-                        "it has {} parameters but a {} {}-{}-{} network needs {expected}",
-                        parameters.len(),
-                        network.kind,
-                        network.inputs,
-                        network.hidden,
-                        network.outputs
-                    ));
+                    return Err(GenotypeError::ParameterCount {
+                        found: parameters.len(),
+                        network: *network,
+                        expected,
+                    });
                 }
                 if parameters.iter().any(|p| !p.is_finite()) {
-                    return Err("its parameters are not all finite numbers".into());
+                    return Err(GenotypeError::NotFinite);
                 }
             }
             ControllerBody::Neat(NeatController {
@@ -142,20 +137,58 @@ impl ControllerBody {
                 genome,
                 activation_order,
             }) => {
-                genome
-                    .check(network.inputs, network.outputs)
-                    .map_err(|e| format!("in `genome`: {e}"))?;
+                genome.check(network.inputs, network.outputs)?;
                 if !network.bias_input.is_finite() {
-                    return Err("`network.bias_input` is not a finite number".into());
+                    return Err(GenotypeError::BiasInput);
                 }
                 let order = NeatNetwork::new(genome, network.bias_input).evaluation_order();
                 if *activation_order != order {
-                    return Err(format!(
-                        "`activation_order` is {activation_order:?}, but the genome's is {order:?}"
-                    ));
+                    return Err(GenotypeError::ActivationOrder {
+                        found: activation_order.clone(),
+                        expected: order,
+                    });
                 }
             }
         }
         Ok(())
     }
+}
+
+/// Why a controller's genotype does not fit its network ([`ControllerBody::check`]).
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum GenotypeError {
+    /// The network is larger than rone can hold.
+    #[error("its network is too large: {0}")]
+    NetworkSize(#[from] NetworkSizeError),
+    /// The parameters are not as many as the network has.
+    #[error(
+        "it has {found} parameters but a {} {}-{}-{} network needs {expected}",
+        network.kind, network.inputs, network.hidden, network.outputs
+    )]
+    ParameterCount {
+        /// How many it has.
+        found: usize,
+        /// The network.
+        network: NetworkSpec,
+        /// How many the network has.
+        expected: usize,
+    },
+    /// A parameter is not a finite number.
+    #[error("its parameters are not all finite numbers")]
+    NotFinite,
+    /// The NEAT genome is malformed.
+    #[error("in `genome`: {0}")]
+    Genome(#[from] GenomeError),
+    /// The NEAT network's bias input is not a finite number.
+    #[error("`network.bias_input` is not a finite number")]
+    BiasInput,
+    /// The recorded activation order is not the genome's.
+    #[error("`activation_order` is {found:?}, but the genome's is {expected:?}")]
+    ActivationOrder {
+        /// The order recorded.
+        found: Vec<u32>,
+        /// The genome's.
+        expected: Vec<u32>,
+    },
 }

@@ -262,7 +262,7 @@ impl Checkpoint {
     }
 
     /// The checkpoint in a CBOR `payload`; the reason if it is not one.
-    pub fn from_payload(payload: &[u8]) -> Result<Checkpoint, String> {
+    fn from_payload(payload: &[u8]) -> Result<Checkpoint, String> {
         ciborium::from_reader(payload).map_err(|e| format!("its state does not decode: {e}"))
     }
 
@@ -290,10 +290,13 @@ impl Checkpoint {
 
     /// The reason the state does not fit `experiment`, if it does not.
     fn check_state(&self, experiment: &Experiment) -> Result<(), String> {
-        self.search.check_fits(&experiment.search())?;
+        self.search
+            .check_fits(&experiment.search())
+            .map_err(|e| e.to_string())?;
         if let (AnySearch::Neat(neat), Encoding::Neat(spec)) = (&self.search, &experiment.encoding)
         {
-            neat.check(spec.inputs, spec.outputs)?;
+            neat.check(spec.inputs, spec.outputs)
+                .map_err(|e| e.to_string())?;
         }
         let fits = |g: &Genotype| match (&experiment.encoding, g) {
             (Encoding::Network(spec), Genotype::Vector(v)) => v.len() == spec.parameter_count(),

@@ -104,9 +104,9 @@ impl Task {
 }
 
 impl std::str::FromStr for Task {
-    type Err = String;
+    type Err = crate::validate::UnknownName;
 
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         from_name("task", &Task::ALL, name)
     }
 }

@@ -184,7 +184,7 @@ impl ControllerFile {
         let file: ControllerFile = serde_path_to_error::deserialize(value).map_err(describe)?;
         let problem: ProblemConfig = serde_path_to_error::deserialize(file.problem.clone())
             .map_err(|e| format(describe_schema_error(e, "problem.")))?;
-        file.body.check().map_err(format)?;
+        file.body.check().map_err(|e| format(e.to_string()))?;
         let built = problem.build();
         let encoding = file.body.encoding();
         if (built.observation_size(), built.action_size())

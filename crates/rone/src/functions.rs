@@ -64,9 +64,9 @@ impl Function {
 }
 
 impl std::str::FromStr for Function {
-    type Err = String;
+    type Err = crate::validate::UnknownName;
 
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         from_name("function", &Function::ALL, name)
     }
 }

@@ -197,31 +197,27 @@ pub struct GenerationRecord {
 
 impl GenerationRecord {
     /// The rows of the `generations.csv` at `path`; the error names the file and row.
-    pub fn read_csv(path: &Path) -> Result<Vec<GenerationRecord>, String> {
-        let text = read_text(path, "a generations.csv", TABLE_LIMIT).map_err(|e| e.to_string())?;
+    pub fn read_csv(path: &Path) -> Result<Vec<GenerationRecord>, RecordsError> {
+        let text = read_text(path, "a generations.csv", TABLE_LIMIT)?;
         if text.lines().next() != CSV_HEADER.lines().next() {
-            return Err(format!(
-                "{}: not a generations.csv: its first line is not the header {:?}",
-                path.display(),
-                CSV_HEADER.trim_end()
-            ));
+            return Err(RecordsError::Header {
+                path: path.to_path_buf(),
+            });
         }
         text.lines()
             .enumerate()
             .skip(1)
             .map(|(n, row)| {
-                let bad = || {
-                    format!(
-                        "{}: row {} is not a generation: {row:?}",
-                        path.display(),
-                        n + 1
-                    )
+                let bad = || RecordsError::Row {
+                    path: path.to_path_buf(),
+                    row: n + 1,
+                    text: row.into(),
                 };
                 let cells: Vec<&str> = row.split(',').collect();
                 if cells.len() != 7 {
                     return Err(bad());
                 }
-                let optional = |i: usize| -> Result<Option<f64>, String> {
+                let optional = |i: usize| -> Result<Option<f64>, RecordsError> {
                     match cells[i] {
                         "" => Ok(None),
                         cell => cell.parse().map(Some).map_err(|_| bad()),
@@ -239,6 +235,35 @@ impl GenerationRecord {
             })
             .collect()
     }
+}
+
+/// Why a `generations.csv` could not be read ([`GenerationRecord::read_csv`]).
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordsError {
+    /// The file could not be read.
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// Its first line is not the header rone writes.
+    #[error(
+        "{}: not a generations.csv: its first line is not the header {:?}",
+        path.display(),
+        CSV_HEADER.trim_end()
+    )]
+    Header {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A row is not a generation's.
+    #[error("{}: row {row} is not a generation: {text:?}", path.display())]
+    Row {
+        /// The file.
+        path: PathBuf,
+        /// The row's line number, from 1 for the header.
+        row: usize,
+        /// The row.
+        text: String,
+    },
 }
 
 /// `summary.json`: the run's result.

@@ -12,7 +12,9 @@ use crate::neat::network::NeatNetwork;
 use crate::neat::population::Neat;
 use crate::net::lockstep::{AnyLaneController, LaneNetwork, PerLane};
 use crate::net::{Controller, Network, NetworkSpec};
-use crate::optim::{Cmaes, OpenAiEs, Optimizer, Restart, Restarting, Snes, Sss, Xnes};
+use crate::optim::{
+    Cmaes, OpenAiEs, Optimizer, Restart, RestartStateError, Restarting, Snes, Sss, Xnes,
+};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -196,17 +198,17 @@ impl AnySearch {
     /// Why this state (read back from a checkpoint or a saved optimizer) cannot stand
     /// for `fresh`, the same search built anew, if it cannot: another algorithm, other
     /// NEAT parameters or restart settings, or another dimension or population.
-    pub fn check_fits(&self, fresh: &AnySearch) -> Result<(), String> {
+    pub fn check_fits(&self, fresh: &AnySearch) -> Result<(), StateMismatch> {
         match (self, fresh) {
             (AnySearch::Neat(neat), AnySearch::Neat(new)) => {
                 if neat.params != new.params {
-                    return Err("its NEAT parameters are not the experiment's".into());
+                    return Err(StateMismatch::NeatParameters);
                 }
                 Ok(())
             }
             // A restart changes λ, so the state's shape is checked against its own.
             (AnySearch::RestartingCmaes(state), AnySearch::RestartingCmaes(new)) => {
-                state.check(new)
+                Ok(state.check(new)?)
             }
             (state, new) => {
                 let shape = |s: &AnySearch| ciborium::Value::serialized(s).ok();
@@ -214,15 +216,28 @@ impl AnySearch {
                     .zip(shape(new))
                     .is_none_or(|(a, b)| !same_shape(&a, &b))
                 {
-                    return Err(
-                        "its search state is not of the experiment's algorithm and dimension"
-                            .into(),
-                    );
+                    return Err(StateMismatch::Shape);
                 }
                 Ok(())
             }
         }
     }
+}
+
+/// Why a search state read back (a checkpoint's, a saved optimizer's) cannot stand for
+/// the experiment's search ([`AnySearch::check_fits`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum StateMismatch {
+    /// A NEAT state with other NEAT parameters.
+    #[error("its NEAT parameters are not the experiment's")]
+    NeatParameters,
+    /// A restarting CMA-ES whose state does not continue the experiment's.
+    #[error(transparent)]
+    Restarts(#[from] RestartStateError),
+    /// A state of another algorithm or dimension.
+    #[error("its search state is not of the experiment's algorithm and dimension")]
+    Shape,
 }
 
 /// Whether two serialised states have the same shape: the same maps with the same keys,

@@ -288,12 +288,20 @@ impl std::fmt::Display for Shard {
     }
 }
 
+/// A text that is not a shard (`K/N`, with 0 ≤ K < N).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{text:?}: a shard is K/N, with 0 ≤ K < N (as in 0/4)")]
+pub struct InvalidShard {
+    /// The text given.
+    pub text: String,
+}
+
 impl std::str::FromStr for Shard {
-    type Err = String;
+    type Err = InvalidShard;
 
     /// `K/N`, with 0 ≤ K < N.
-    fn from_str(text: &str) -> Result<Self, String> {
-        let wrong = || format!("{text:?}: a shard is K/N, with 0 ≤ K < N (as in 0/4)");
+    fn from_str(text: &str) -> Result<Self, InvalidShard> {
+        let wrong = || InvalidShard { text: text.into() };
         let (index, count) = text.split_once('/').ok_or_else(wrong)?;
         let index: usize = index.trim().parse().map_err(|_| wrong())?;
         let count: usize = count.trim().parse().map_err(|_| wrong())?;
@@ -633,9 +641,9 @@ impl Sweep {
     /// it `sweep.sbatch`, the batch script of `array` ([`slurm_script`]); returns its
     /// path. A `sweep.sbatch` there that rone did not write is refused.
     pub fn write_slurm_script(&self, array: &SlurmArray<'_>) -> Result<PathBuf, SweepError> {
-        let script = slurm_script(array).map_err(|message| SweepError::Invalid {
+        let script = slurm_script(array).map_err(|e| SweepError::Invalid {
             origin: "the command line".into(),
-            message,
+            message: e.to_string(),
         })?;
         self.prepare(array.out)?;
         let path = array.out.join("sweep.sbatch");
@@ -1000,30 +1008,68 @@ const SLURM_KIND: FileKind = FileKind::starting_with(
     "#!/bin/bash\n# Written by rone sweep --slurm.\n",
 );
 
+/// Why a job array cannot be written ([`slurm_script`]): the option at fault and what
+/// it allows.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SlurmScriptError {
+    /// Too few or too many array tasks.
+    #[error("--slurm {tasks}: from 1 to {MAX_RUNS} array tasks")]
+    Tasks {
+        /// The tasks asked for.
+        tasks: usize,
+    },
+    /// Too few or too many cores a task.
+    #[error("--jobs {cpus}: from 1 to 4096 cores a task")]
+    Cpus {
+        /// The cores asked for.
+        cpus: usize,
+    },
+    /// A path a batch script cannot hold on one line.
+    #[error(
+        "{what} {path:?}: a path with a newline or another control character cannot go \
+         into a batch script"
+    )]
+    ControlCharacter {
+        /// Which path ("the sweep file", "the rone program").
+        what: &'static str,
+        /// The path.
+        path: String,
+    },
+    /// An output folder Slurm's `--output` cannot hold.
+    #[error(
+        "--out {out:?}: the folder of a Slurm sweep needs a path without spaces, quotes, \
+         backslashes or %, which Slurm's --output cannot hold"
+    )]
+    Out {
+        /// The folder.
+        out: String,
+    },
+    /// A wall time not in Slurm's notation.
+    #[error("--time {time:?}: a wall time in Slurm's notation, as 12:00:00 or 2-00:00:00")]
+    Time {
+        /// The time given.
+        time: String,
+    },
+}
+
 /// Why a job array cannot be written.
-fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
+fn check_array(array: &SlurmArray<'_>) -> Result<(), SlurmScriptError> {
     if !(1..=MAX_RUNS).contains(&array.tasks) {
-        return Err(format!(
-            "--slurm {}: from 1 to {MAX_RUNS} array tasks",
-            array.tasks
-        ));
+        return Err(SlurmScriptError::Tasks { tasks: array.tasks });
     }
     if !(1..=4096).contains(&array.cpus) {
-        return Err(format!(
-            "--jobs {}: from 1 to 4096 cores a task",
-            array.cpus
-        ));
+        return Err(SlurmScriptError::Cpus { cpus: array.cpus });
     }
-    for (flag, path) in [
+    for (what, path) in [
         ("the sweep file", array.sweep),
         ("the rone program", array.rone),
     ] {
         if path.to_string_lossy().chars().any(char::is_control) {
-            return Err(format!(
-                "{flag} {:?}: a path with a newline or another control character cannot go \
-                 into a batch script",
-                path.display().to_string()
-            ));
+            return Err(SlurmScriptError::ControlCharacter {
+                what,
+                path: path.display().to_string(),
+            });
         }
     }
     let out = array.out.display().to_string();
@@ -1031,10 +1077,7 @@ fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
         .chars()
         .any(|c| c.is_whitespace() || matches!(c, '\'' | '"' | '%' | '\\'))
     {
-        return Err(format!(
-            "--out {out:?}: the folder of a Slurm sweep needs a path without spaces, quotes, \
-             backslashes or %, which Slurm's --output cannot hold"
-        ));
+        return Err(SlurmScriptError::Out { out });
     }
     let time_ok = !array.time.is_empty()
         && array.time.len() <= 20
@@ -1043,10 +1086,9 @@ fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
             .bytes()
             .all(|b| b.is_ascii_digit() || b == b':' || b == b'-');
     if !time_ok {
-        return Err(format!(
-            "--time {:?}: a wall time in Slurm's notation, as 12:00:00 or 2-00:00:00",
-            array.time
-        ));
+        return Err(SlurmScriptError::Time {
+            time: array.time.to_string(),
+        });
     }
     Ok(())
 }
@@ -1055,7 +1097,7 @@ fn check_array(array: &SlurmArray<'_>) -> Result<(), String> {
 /// `rone sweep SWEEP --out OUT --shard K/N --jobs C`. Slurm sends SIGTERM two minutes
 /// before the time limit, so each run in progress stops with a checkpoint; submitting
 /// the script again resumes the sweep where it stopped.
-pub fn slurm_script(array: &SlurmArray<'_>) -> Result<String, String> {
+pub fn slurm_script(array: &SlurmArray<'_>) -> Result<String, SlurmScriptError> {
     check_array(array)?;
     let quote = |path: &Path| format!("'{}'", path.display().to_string().replace('\'', "'\\''"));
     let name: String = array

@@ -1,7 +1,7 @@
 //! The vocabulary of validation that the experiment file, the problems and the networks
 //! share, so that a problem or a network can say what is wrong with its settings without
 //! knowing the experiment file: a key outside its range ([`InvalidKey`], [`Allowed`],
-//! [`first_outside`]) and a name that is not one of a list ([`from_name`]). The experiment
+//! [`first_outside`]) and a name that is not one of a list ([`from_name`], [`UnknownName`]). The experiment
 //! file ([`crate::config`]) turns them into errors that name the file and the section.
 
 /// The range a number of a `[problem]` section must be in.
@@ -13,8 +13,28 @@ pub enum Allowed {
     NonNegative,
 }
 
-/// A `[problem]` key with a value that is not allowed: (key, value, what is allowed).
-pub type InvalidKey = (&'static str, String, String);
+/// A `[problem]` key with a value that is not allowed.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{key} = {value}: expected {expected}")]
+pub struct InvalidKey {
+    /// The key, within its section.
+    pub key: &'static str,
+    /// The value given, as text.
+    pub value: String,
+    /// What is allowed.
+    pub expected: String,
+}
+
+impl InvalidKey {
+    /// The `key` whose `value` is not what is `expected`.
+    pub fn new(key: &'static str, value: impl Into<String>, expected: impl Into<String>) -> Self {
+        InvalidKey {
+            key,
+            value: value.into(),
+            expected: expected.into(),
+        }
+    }
+}
 
 /// The first of `values` (key, value) outside `allowed`.
 pub fn first_outside(values: &[(&'static str, f64)], allowed: Allowed) -> Result<(), InvalidKey> {
@@ -23,22 +43,32 @@ pub fn first_outside(values: &[(&'static str, f64)], allowed: Allowed) -> Result
         Allowed::NonNegative => (|v| v.is_finite() && v >= 0.0, "a number ≥ 0"),
     };
     match values.iter().find(|(_, v)| !ok(*v)) {
-        Some(&(key, value)) => Err((key, value.to_string(), expected.to_string())),
+        Some(&(key, value)) => Err(InvalidKey::new(key, value.to_string(), expected)),
         None => Ok(()),
     }
 }
 
-/// The value named `name` in `all` (pairs of name and value), or a message naming the
+/// A name that is not one of a list of allowed names.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} {name:?}: expected one of {}", expected.join(", "))]
+pub struct UnknownName {
+    /// The kind of thing named ("function", "network kind", an option).
+    pub kind: String,
+    /// The name given.
+    pub name: String,
+    /// Every allowed name.
+    pub expected: Vec<String>,
+}
+
+/// The value named `name` in `all` (pairs of name and value), or an error naming the
 /// `kind` of thing and every allowed name.
-pub fn from_name<T: Copy>(kind: &str, all: &[(&str, T)], name: &str) -> Result<T, String> {
+pub fn from_name<T: Copy>(kind: &str, all: &[(&str, T)], name: &str) -> Result<T, UnknownName> {
     all.iter()
         .find(|(n, _)| *n == name)
         .map(|(_, value)| *value)
-        .ok_or_else(|| {
-            let names: Vec<&str> = all.iter().map(|(n, _)| *n).collect();
-            format!(
-                "unknown {kind} {name:?}: expected one of {}",
-                names.join(", ")
-            )
+        .ok_or_else(|| UnknownName {
+            kind: kind.into(),
+            name: name.into(),
+            expected: all.iter().map(|(n, _)| n.to_string()).collect(),
         })
 }

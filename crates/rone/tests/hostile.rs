@@ -565,7 +565,7 @@ fn checkpoints_and_records() {
     // A generations.csv read for a report.
     let records = |text: &str| {
         std::fs::write(&csv, text).unwrap();
-        GenerationRecord::read_csv(&csv).unwrap_err()
+        GenerationRecord::read_csv(&csv).unwrap_err().to_string()
     };
     let header =
         "generation,evaluations,best_fitness,mean_fitness,performance,best_performance,step_size\n";
@@ -581,7 +581,7 @@ fn checkpoints_and_records() {
         );
     }
     huge(&csv);
-    let message = GenerationRecord::read_csv(&csv).unwrap_err();
+    let message = GenerationRecord::read_csv(&csv).unwrap_err().to_string();
     assert!(message.contains("not a generations.csv"), "{message}");
 }
 

@@ -381,7 +381,11 @@ fn a_generations_file_reads_back_and_a_bad_row_is_named() {
     )
     .unwrap();
     let e = rone::run::GenerationRecord::read_csv(&path).unwrap_err();
-    assert!(e.contains("generations.csv: row 4"), "{e}");
+    assert!(
+        matches!(&e, rone::run::RecordsError::Row { row: 4, text, .. } if text == "2,x,1,1,1,1,1"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("generations.csv: row 4"), "{e}");
     let text = std::fs::read_to_string(&path).unwrap();
     std::fs::write(&path, text.lines().take(3).collect::<Vec<_>>().join("\n")).unwrap();
     let rows = rone::run::GenerationRecord::read_csv(&path).unwrap();

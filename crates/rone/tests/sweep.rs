@@ -205,7 +205,8 @@ fn shards_hold_every_run_once_and_bad_ones_are_refused() {
     assert!(Shard::WHOLE.holds(7));
     for bad in ["3/3", "0/0", "1", "a/2", "-1/2", "1/2/3", ""] {
         let e = bad.parse::<Shard>().unwrap_err();
-        assert!(e.contains("K/N"), "{bad}: {e}");
+        assert_eq!(e.text, bad);
+        assert!(e.to_string().contains("K/N"), "{bad}: {e}");
     }
 }
 
@@ -308,7 +309,7 @@ fn the_slurm_script_runs_one_shard_per_array_task() {
             "--out",
         ),
     ] {
-        let e = slurm_script(&bad).unwrap_err();
+        let e = slurm_script(&bad).unwrap_err().to_string();
         assert!(e.contains(needle), "{e}");
     }
 }

@@ -51,14 +51,14 @@ impl ControllerConfig {
                 ),
             });
         }
-        let too_large = |message: String| ConfigError::Invalid {
+        let too_large = |message: &dyn std::fmt::Display| ConfigError::Invalid {
             origin: origin.into(),
             key: "controller.hidden".into(),
             value: self.hidden.to_string(),
             expected: format!("a smaller network ({message})"),
         };
         if self.hidden > NetworkSpec::MAX_UNITS as i64 {
-            return Err(too_large(format!(
+            return Err(too_large(&format_args!(
                 "at most {} hidden neurons",
                 NetworkSpec::MAX_UNITS
             )));
@@ -81,7 +81,7 @@ impl ControllerConfig {
             bias_input: self.bias_input,
             action: self.action,
         };
-        spec.check_size().map_err(too_large)?;
+        spec.check_size().map_err(|e| too_large(&e))?;
         Ok(spec)
     }
 }

@@ -18,7 +18,7 @@ pub mod run;
 mod schema;
 mod set;
 
-pub use crate::validate::{Allowed, InvalidKey, first_outside, from_name};
+pub use crate::validate::{Allowed, InvalidKey, UnknownName, first_outside, from_name};
 pub use algorithm::{
     Algorithm, AlgorithmConfig, CmaesConfig, NeatConfig, OpenAiEsConfig, SnesConfig, SssConfig,
     XnesConfig,

@@ -121,11 +121,11 @@ impl ProblemConfig {
             ProblemConfig::SwarmForaging(c) => c.validate(),
             ProblemConfig::External(c) => c.validate(),
         }
-        .map_err(|(key, value, expected)| ConfigError::Invalid {
+        .map_err(|invalid| ConfigError::Invalid {
             origin: origin.into(),
-            key: format!("problem.{key}"),
-            value,
-            expected,
+            key: format!("problem.{}", invalid.key),
+            value: invalid.value,
+            expected: invalid.expected,
         })
     }
 }

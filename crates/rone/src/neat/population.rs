@@ -10,7 +10,9 @@
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
 //! fitness and breeds the next population.
 
-use super::genome::{Genome, GenomeParams, Innovations, Mating, WeightScheme, crossover, distance};
+use super::genome::{
+    Genome, GenomeError, GenomeParams, Innovations, Mating, WeightScheme, crossover, distance,
+};
 use crate::optim::shaping::{rank_key, ranking};
 use crate::seed::Rng;
 use rand::RngExt as _;
@@ -203,26 +205,23 @@ impl Neat {
 
     /// Checks a state read back (a checkpoint's) for a network of `inputs` and `outputs`:
     /// the population's size, every genome and species representative well formed, no
-    /// species improved after the current generation; the reason if not.
-    pub fn check(&self, inputs: usize, outputs: usize) -> Result<(), String> {
+    /// species improved after the current generation.
+    pub fn check(&self, inputs: usize, outputs: usize) -> Result<(), NeatStateError> {
         if self.population.len() != self.params.population {
-            return Err(format!(
-                "its NEAT population has {} genomes, not {}",
-                self.population.len(),
-                self.params.population
-            ));
+            return Err(NeatStateError::Population {
+                found: self.population.len(),
+                expected: self.params.population,
+            });
         }
         let genomes = self
             .population
             .iter()
             .chain(self.species.iter().map(|s| &s.representative));
         for genome in genomes {
-            genome
-                .check(inputs, outputs)
-                .map_err(|e| format!("a NEAT genome is malformed: {e}"))?;
+            genome.check(inputs, outputs)?;
         }
         if self.species.iter().any(|s| s.improved > self.generation) {
-            return Err("a NEAT species improved after the current generation".into());
+            return Err(NeatStateError::SpeciesImprovedLater);
         }
         Ok(())
     }
@@ -444,6 +443,27 @@ fn allot(shares: &[Option<f64>], total: usize) -> Vec<usize> {
         }
     }
     counts
+}
+
+/// Why a NEAT state read back (a checkpoint's) is not one the experiment can continue
+/// ([`Neat::check`]).
+#[derive(Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum NeatStateError {
+    /// The population is not of the experiment's size.
+    #[error("its NEAT population has {found} genomes, not {expected}")]
+    Population {
+        /// Genomes in the state.
+        found: usize,
+        /// Genomes the experiment's NEAT keeps.
+        expected: usize,
+    },
+    /// A genome or species representative is malformed.
+    #[error("a NEAT genome is malformed: {0}")]
+    Genome(#[from] GenomeError),
+    /// A species records an improvement after the current generation.
+    #[error("a NEAT species improved after the current generation")]
+    SpeciesImprovedLater,
 }
 
 #[cfg(test)]

@@ -75,9 +75,9 @@ impl NetworkKind {
 }
 
 impl std::str::FromStr for NetworkKind {
-    type Err = String;
+    type Err = crate::validate::UnknownName;
 
-    fn from_str(name: &str) -> Result<Self, String> {
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
         crate::validate::from_name("network kind", &NetworkKind::ALL, name)
     }
 }
@@ -233,25 +233,20 @@ impl NetworkSpec {
     pub const MAX_PARAMETERS: usize = 100_000_000;
 
     /// Checks that the network is of a size rone can hold: every layer at most
-    /// [`NetworkSpec::MAX_UNITS`], at most [`NetworkSpec::MAX_PARAMETERS`] parameters; the
-    /// reason if not. [`NetworkSpec::parameter_count`] is meaningful only then.
-    pub fn check_size(&self) -> Result<(), String> {
+    /// [`NetworkSpec::MAX_UNITS`], at most [`NetworkSpec::MAX_PARAMETERS`] parameters.
+    /// [`NetworkSpec::parameter_count`] is meaningful only then.
+    pub fn check_size(&self) -> Result<(), NetworkSizeError> {
         let layers = [self.inputs, self.hidden, self.outputs];
         if layers.iter().any(|&n| n > Self::MAX_UNITS) {
-            return Err(format!(
-                "a network of {}-{}-{} units: at most {} in a layer",
-                self.inputs,
-                self.hidden,
-                self.outputs,
-                Self::MAX_UNITS
-            ));
+            return Err(NetworkSizeError::Layer {
+                inputs: self.inputs,
+                hidden: self.hidden,
+                outputs: self.outputs,
+            });
         }
         let count = self.parameter_count();
         if count > Self::MAX_PARAMETERS {
-            return Err(format!(
-                "a network of {count} parameters: at most {}",
-                Self::MAX_PARAMETERS
-            ));
+            return Err(NetworkSizeError::Parameters { count });
         }
         Ok(())
     }
@@ -540,6 +535,34 @@ impl<'p> Network<'p> {
             }
         }
     }
+}
+
+/// Why a network is larger than rone can hold ([`NetworkSpec::check_size`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum NetworkSizeError {
+    /// A layer has more than [`NetworkSpec::MAX_UNITS`] units.
+    #[error(
+        "a network of {inputs}-{hidden}-{outputs} units: at most {} in a layer",
+        NetworkSpec::MAX_UNITS
+    )]
+    Layer {
+        /// Its inputs.
+        inputs: usize,
+        /// Its hidden units.
+        hidden: usize,
+        /// Its outputs.
+        outputs: usize,
+    },
+    /// The network has more than [`NetworkSpec::MAX_PARAMETERS`] parameters.
+    #[error(
+        "a network of {count} parameters: at most {}",
+        NetworkSpec::MAX_PARAMETERS
+    )]
+    Parameters {
+        /// Its parameters.
+        count: usize,
+    },
 }
 
 #[cfg(test)]

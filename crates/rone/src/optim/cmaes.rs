@@ -23,7 +23,7 @@
 //! σ ≥ 10, `Σ|C_ij|/n ≥ 100`, or σ ≥ 5 with `Σ|C_ij|/n ≥ 20`.
 
 use crate::optim::linalg::{add_product, identity, product, symmetric_eigen, view, view_mut};
-use crate::optim::restarts::Restartable;
+use crate::optim::restarts::{RestartStateError, Restartable};
 use crate::optim::shaping::{lab_weights, ranking};
 use crate::optim::{Optimizer, Variant, standard_normal_matrix};
 use crate::seed::Rng;
@@ -445,7 +445,7 @@ impl Restartable for Cmaes {
         Some(self.p_c.iter().map(|p| self.sigma * p).collect())
     }
 
-    fn check_shape(&self, n: usize) -> Result<(), String> {
+    fn check_shape(&self, n: usize) -> Result<(), RestartStateError> {
         let lambda = self.params.population;
         let sizes = [
             (self.mean.len(), n),
@@ -461,9 +461,11 @@ impl Restartable for Cmaes {
         if sizes.iter().all(|(a, b)| a == b) && asked(&self.z) && asked(&self.y) && parents_fit {
             Ok(())
         } else {
-            Err(format!(
-                "its CMA-ES state is not one of {n} parameters and population {lambda}"
-            ))
+            Err(RestartStateError::Shape {
+                algorithm: "CMA-ES",
+                dimension: n,
+                population: lambda,
+            })
         }
     }
 }

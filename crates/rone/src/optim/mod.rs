@@ -27,7 +27,9 @@ use serde::{Deserialize, Serialize};
 
 pub use cmaes::{Cmaes, CmaesParams};
 pub use openai_es::{OpenAiEs, OpenAiEsParams};
-pub use restarts::{Restart, RestartParams, RestartStrategy, Restarting, Termination};
+pub use restarts::{
+    Restart, RestartParams, RestartStateError, RestartStrategy, Restarting, Termination,
+};
 pub use snes::{Snes, SnesParams};
 pub use sss::{Mutation, Sss, SssParams};
 pub use xnes::{Xnes, XnesParams};

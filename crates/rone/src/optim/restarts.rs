@@ -193,8 +193,34 @@ pub trait Restartable: Optimizer + Clone {
     fn coordinate_deviations(&self) -> Vec<f64>;
     /// σ·p_c, the evolution path of C scaled as the steps, if the search keeps one.
     fn scaled_path(&self) -> Option<Vec<f64>>;
-    /// Why the state is not one of dimension `n` with its own λ, if it is not.
-    fn check_shape(&self, n: usize) -> Result<(), String>;
+    /// Why the state is not one of dimension `n` with its own λ, if it is not
+    /// ([`RestartStateError::Shape`]).
+    fn check_shape(&self, n: usize) -> Result<(), RestartStateError>;
+}
+
+/// Why a restarting search's state (read from a checkpoint) cannot continue the search
+/// the experiment starts ([`Restarting::check`]).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RestartStateError {
+    /// Its restart settings or first population are not the experiment's.
+    #[error("its restart settings are not the experiment's")]
+    Settings,
+    /// Its fixed restart point has another dimension.
+    #[error("its restart point is not of the experiment's dimension")]
+    Point,
+    /// Its vectors and matrices are not of the dimension and its own λ.
+    #[error(
+        "its {algorithm} state is not one of {dimension} parameters and population {population}"
+    )]
+    Shape {
+        /// The algorithm restarted.
+        algorithm: &'static str,
+        /// The experiment's dimension.
+        dimension: usize,
+        /// The state's own population λ.
+        population: usize,
+    },
 }
 
 /// Where a restart starts.
@@ -450,9 +476,9 @@ impl<O: Restartable> Restarting<O> {
     /// Why this state (read from a checkpoint) cannot continue the search `fresh`
     /// starts: other settings, or vectors and matrices of other sizes than its
     /// dimension and its current λ.
-    pub fn check(&self, fresh: &Self) -> Result<(), String> {
+    pub fn check(&self, fresh: &Self) -> Result<(), RestartStateError> {
         if self.params != fresh.params || self.first_population != fresh.first_population {
-            return Err("its restart settings are not the experiment's".into());
+            return Err(RestartStateError::Settings);
         }
         let n = fresh.search.centre().len();
         let start_fits = match &self.start {
@@ -460,7 +486,7 @@ impl<O: Restartable> Restarting<O> {
             RestartPoint::Uniform(_) => true,
         };
         if !start_fits {
-            return Err("its restart point is not of the experiment's dimension".into());
+            return Err(RestartStateError::Point);
         }
         self.search.check_shape(n)
     }
@@ -633,7 +659,7 @@ mod tests {
         fn scaled_path(&self) -> Option<Vec<f64>> {
             Some(self.path.clone())
         }
-        fn check_shape(&self, _: usize) -> Result<(), String> {
+        fn check_shape(&self, _: usize) -> Result<(), RestartStateError> {
             Ok(())
         }
     }
@@ -826,9 +852,15 @@ mod tests {
         let state = make(21, RestartStrategy::Ipop);
         assert_eq!(state.check(&make(21, RestartStrategy::Ipop)), Ok(()));
         let e = state.check(&make(22, RestartStrategy::Ipop)).unwrap_err();
-        assert!(e.contains("not one of 22 parameters"), "{e}");
+        let shape = RestartStateError::Shape {
+            algorithm: "CMA-ES",
+            dimension: 22,
+            population: 13,
+        };
+        assert_eq!(e, shape);
+        assert!(e.to_string().contains("not one of 22 parameters"), "{e}");
         let e = state.check(&make(21, RestartStrategy::Bipop)).unwrap_err();
-        assert!(e.contains("restart settings"), "{e}");
+        assert_eq!(e, RestartStateError::Settings);
         // After restarts the state has its own λ, which still checks.
         let mut grown = make(21, RestartStrategy::Ipop);
         grown.params.termination.max_generations = Some(2);

@@ -145,27 +145,27 @@ impl Default for CarRacingConfig {
 }
 
 impl CarRacingConfig {
-    /// The first key with an invalid value: (key, value, what is allowed).
+    /// The first key with an invalid value.
     pub fn validate(&self) -> Result<(), InvalidKey> {
         if self.episode_steps == 0 {
-            return Err((
+            return Err(InvalidKey::new(
                 "episode_steps",
-                "0".into(),
-                "at least 1 physics step".into(),
+                "0",
+                "at least 1 physics step",
             ));
         }
         if self.max_damage == 0 {
-            return Err((
+            return Err(InvalidKey::new(
                 "max_damage",
-                "0".into(),
-                "at least 1 (TORCS reads 0 as no limit)".into(),
+                "0",
+                "at least 1 (TORCS reads 0 as no limit)",
             ));
         }
         if !(self.timeout.is_finite() && self.timeout > 0.0) {
-            return Err((
+            return Err(InvalidKey::new(
                 "timeout",
                 self.timeout.to_string(),
-                "a positive number of seconds".into(),
+                "a positive number of seconds",
             ));
         }
         Ok(())

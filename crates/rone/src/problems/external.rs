@@ -37,10 +37,10 @@ impl ExternalConfig {
     /// Checks every value.
     pub fn validate(&self) -> Result<(), InvalidKey> {
         if self.environment.trim().is_empty() {
-            return Err((
+            return Err(InvalidKey::new(
                 "environment",
                 format!("{:?}", self.environment),
-                "the environment's name".into(),
+                "the environment's name",
             ));
         }
         for (key, size) in [
@@ -48,7 +48,11 @@ impl ExternalConfig {
             ("actions", self.actions),
         ] {
             if !(1..=MAX_SIZE).contains(&size) {
-                return Err((key, size.to_string(), format!("from 1 to {MAX_SIZE}")));
+                return Err(InvalidKey::new(
+                    key,
+                    size.to_string(),
+                    format!("from 1 to {MAX_SIZE}"),
+                ));
             }
         }
         for (i, p) in self.parameters.iter().enumerate() {
@@ -59,17 +63,17 @@ impl ExternalConfig {
                 )
             };
             if p.name.trim().is_empty() || self.parameters[..i].iter().any(|q| q.name == p.name) {
-                return Err((
+                return Err(InvalidKey::new(
                     "parameters",
                     value(),
-                    "parameters with names, each name once".into(),
+                    "parameters with names, each name once",
                 ));
             }
             if !(p.low.is_finite() && p.high.is_finite() && p.low <= p.high) {
-                return Err((
+                return Err(InvalidKey::new(
                     "parameters",
                     value(),
-                    "finite ranges with low ≤ high".into(),
+                    "finite ranges with low ≤ high",
                 ));
             }
         }

@@ -183,20 +183,24 @@ impl DoublePoleConfig {
         ];
         first_outside(&non_negative, Allowed::NonNegative)?;
         if !r.gravity.is_finite() {
-            return Err((
+            return Err(InvalidKey::new(
                 "gravity",
                 r.gravity.to_string(),
-                "a finite number (−9.8 in the reference)".into(),
+                "a finite number (−9.8 in the reference)",
             ));
         }
         if !(1..=1000).contains(&r.substeps) {
-            return Err(("substeps", r.substeps.to_string(), "from 1 to 1000".into()));
+            return Err(InvalidKey::new(
+                "substeps",
+                r.substeps.to_string(),
+                "from 1 to 1000",
+            ));
         }
         if !(1..=10_000_000).contains(&r.max_steps) {
-            return Err((
+            return Err(InvalidKey::new(
                 "max_steps",
                 r.max_steps.to_string(),
-                "from 1 to 10000000 control steps".into(),
+                "from 1 to 10000000 control steps",
             ));
         }
         Ok(())

@@ -92,7 +92,7 @@ impl SwarmConfig {
             .collect()
     }
 
-    /// The first key with an invalid value: (key, value, what is allowed).
+    /// The first key with an invalid value.
     pub fn validate(&self) -> Result<(), InvalidKey> {
         let positive = [
             ("arena", self.arena),
@@ -108,21 +108,21 @@ impl SwarmConfig {
         ];
         first_outside(&non_negative, Allowed::NonNegative)?;
         if !(1..=1000).contains(&self.robots) {
-            return Err((
+            return Err(InvalidKey::new(
                 "robots",
                 self.robots.to_string(),
-                "from 1 to 1000 robots".into(),
+                "from 1 to 1000 robots",
             ));
         }
         if !(1..=10_000_000).contains(&self.steps) {
-            return Err((
+            return Err(InvalidKey::new(
                 "steps",
                 self.steps.to_string(),
-                "from 1 to 10000000 steps".into(),
+                "from 1 to 10000000 steps",
             ));
         }
         if self.arena < self.nest_diameter + 2.0 * self.nest_margin {
-            return Err((
+            return Err(InvalidKey::new(
                 "nest_diameter",
                 self.nest_diameter.to_string(),
                 format!(
@@ -135,7 +135,7 @@ impl SwarmConfig {
         }
         let places = self.start_places().len();
         if self.robots as usize > places {
-            return Err((
+            return Err(InvalidKey::new(
                 "robots",
                 self.robots.to_string(),
                 format!(
@@ -147,10 +147,10 @@ impl SwarmConfig {
         }
         let reach = self.start_square / 2.0 + self.robot_diameter / 2.0;
         if reach > self.nest_margin + self.nest_diameter / 2.0 {
-            return Err((
+            return Err(InvalidKey::new(
                 "start_square",
                 self.start_square.to_string(),
-                "a start square whose robots stay inside the arena wherever the nest is".into(),
+                "a start square whose robots stay inside the arena wherever the nest is",
             ));
         }
         Ok(())
