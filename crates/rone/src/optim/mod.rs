@@ -34,7 +34,29 @@ pub use snes::{Snes, SnesParams};
 pub use sss::{Mutation, Sss, SssParams};
 pub use xnes::{Xnes, XnesParams};
 
-/// An evolutionary algorithm over real-valued genomes.
+/// An evolutionary algorithm over real-valued genomes, asked for a generation's
+/// candidates and told their fitness (maximised).
+///
+/// An ask/tell loop with CMA-ES on a test function, −‖x − 1‖² in 10 dimensions; every
+/// generation draws from its own named stream of the seed, so the loop is reproducible:
+///
+/// ```
+/// use rone::optim::{Cmaes, CmaesParams, Optimizer, Variant};
+/// use rone::seed::stream;
+///
+/// let n = 10;
+/// let mut cmaes = Cmaes::new(vec![0.0; n], CmaesParams::defaults(n, Variant::Textbook));
+/// let fitness = |x: &[f64]| -x.iter().map(|v| (v - 1.0).powi(2)).sum::<f64>();
+/// let mut best = f64::NEG_INFINITY;
+/// for generation in 0..400 {
+///     let candidates = cmaes.ask(&mut stream(1, "ask", generation));
+///     let scores: Vec<f64> = candidates.iter().map(|x| fitness(x)).collect();
+///     best = scores.iter().copied().fold(best, f64::max);
+///     cmaes.tell(&scores);
+/// }
+/// assert!(best > -1e-8, "the optimum is 0: {best}");
+/// assert!(cmaes.step_size() < 1e-3);
+/// ```
 pub trait Optimizer: Send {
     /// The candidates of the next generation, drawing any randomness from `rng`.
     fn ask(&mut self, rng: &mut Rng) -> Vec<Vec<f64>>;
