@@ -1,6 +1,6 @@
 //! TORCS 1.3.7's structures as the module reads and writes them: byte offsets measured
 //! with `offsetof` against the 1.3.7 headers on x86-64 (`offsets.cpp`, checked by
-//! `tests/layout.rs` wherever the headers are), and the two interface structures the
+//! `tests/it/layout.rs` wherever the headers are), and the two interface structures the
 //! module fills, `tModInfo` and `tRobotItf`, as `#[repr(C)]` structs.
 //!
 //! TORCS 1.3.7 is frozen, so these never change; a TORCS of another version needs its

@@ -7,7 +7,7 @@
 //! conditions change across generations with frequency F, and each generation's best is
 //! post-evaluated on a fixed independent set to pick the run's result.
 //!
-//! The parts, from the bottom up (the layers are a test, `tests/architecture.rs`, and
+//! The parts, from the bottom up (the layers are a test, `tests/it/architecture.rs`, and
 //! a chapter of the guide, `docs/architecture.md`): [`seed`] (named random streams),
 //! [`validate`] (the vocabulary of invalid values), [`files`] (bounded reads, atomic
 //! writes that replace only what rone wrote, folder locks), [`aggregation`] (episode scores into fitness),

@@ -3,9 +3,7 @@
 //! cluster is the one-node cluster of `tools/slurm-one-node`, which `.ci/run` starts;
 //! outside CI (`CI=true`), without a cluster the test says so and is skipped.
 
-mod common;
-
-use common::{rone, stderr, write_small_grid};
+use crate::common::{rone, stderr, write_small_grid};
 use std::io::Write;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};

@@ -1,9 +1,7 @@
 //! The `rone` binary end to end: a short run writes every output, `rone eval` reads its
 //! controller, and bad input ends with a clear message and a non-zero exit.
 
-mod common;
-
-use common::{rone, stderr, write_small_grid};
+use crate::common::{rone, stderr, write_small_grid};
 use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output};

@@ -454,7 +454,7 @@ impl<S: Simd> LaneController<S> for ConstantActions<S> {
 
 /// The start states and actions of the golden trajectories' three cases
 /// (tests/data/dpole_reference.txt, also checked against the scalar path in
-/// tests/double_pole.rs).
+/// the double_pole module).
 const GOLDEN: [(State, f64); 3] = [
     ([0.0, 0.0, 0.07, 0.0, 0.0, 0.0], 0.0),
     ([0.1, -0.2, 0.05, 0.1, -0.03, 0.02], 0.5),

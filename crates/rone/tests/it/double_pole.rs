@@ -7,7 +7,7 @@ use rone::problems::{Candidate, Problem};
 use rone::search::{Encoding, Genotype};
 use rone::variation::Conditions;
 
-const REFERENCE: &str = include_str!("data/dpole_reference.txt");
+const REFERENCE: &str = include_str!("../data/dpole_reference.txt");
 
 /// The start states listed in the reference file's header.
 const STARTS: [State; 3] = [

@@ -3,11 +3,8 @@
 //! one thread, a sweep spreads over the ranks and skips what is done, and a rank killed
 //! mid-run ends the run at once with a checkpoint that resumes, on other ranks, to the
 //! uninterrupted result.
-#![cfg(feature = "mpi")]
 
-mod common;
-
-use common::{rone, stderr, write_small_grid};
+use crate::common::{rone, stderr, write_small_grid};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
