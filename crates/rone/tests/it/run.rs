@@ -1,7 +1,7 @@
 //! The run loop through its public interface: the method's guarantees, the outputs, the
 //! budget, and determinism across thread counts.
 
-use rone::config::Experiment;
+use rone::config::{DEFAULT_EXPERIMENT, Experiment};
 use rone::eval::Evaluator;
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
 use rone::problems::{Candidate, EpisodeError, Problem};
@@ -558,4 +558,79 @@ fn restarts_keep_the_budget_exact_and_grow_the_population_within_one_run() {
     let config = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
     assert!(config.contains("restarts = \"ipop\""), "{config}");
     assert_eq!(Experiment::load(&config, "config.toml", &[]).unwrap(), e);
+}
+
+/// Two short runs' files, byte for byte (their SHA-256, committed; `summary.json`
+/// without its wall-clock line): sNES with every generation's best post-evaluated, and
+/// SSS with only the last generation's. A change to what a run writes fails here. Both
+/// algorithms' updates are element by element, with no matrix products whose rounding
+/// could depend on the processor.
+#[test]
+fn short_runs_write_the_files_they_always_wrote() {
+    use sha2::{Digest, Sha256};
+    let runs: [(&[&str], [&str; 4]); 2] = [
+        (
+            &["algorithm.name=snes"],
+            [
+                "d6c47472dbaaa231893b396a531e8cd6089103ccae5407aa3b181cd72961be5f",
+                "f9c3011758feaeb8175fdb99adf2dd32ded36c70385e41bb2e4e481aa1c769b0",
+                "0a1305f5434ecfaf39e0792d88a19762e1763aef656955d0e8e9f5f72b260ebe",
+                "024869addf419fa148414b219172df501a40cceb2d8c257a5ea6e751df78199e",
+            ],
+        ),
+        (
+            &[
+                "algorithm.name=sss",
+                "algorithm.parents=6",
+                "method.post_evaluation=last-generation",
+            ],
+            [
+                "315bcd57298f78dc398fa4961087c0e60e8564ded938520835ff75ad2c2d4466",
+                "6ebbcc7159ac384788d6536a3d37c3148c2a1787aa04d668a642f4419c632281",
+                "da0980c4eac7930804502aad7babac34ce1563915ea39d016aa52a65f4dd0f17",
+                "9708dfff7d8406c7bce59e2d354aa66c6ab95f9677dc8c4b93d0c1c5f21a80d0",
+            ],
+        ),
+    ];
+    for (settings, digests) in runs {
+        let overrides: Vec<String> = settings
+            .iter()
+            .chain(&[
+                "controller.hidden=3",
+                "method.budget=10000",
+                "run.threads=1",
+            ])
+            .map(|s| s.to_string())
+            .collect();
+        let e = Experiment::load(DEFAULT_EXPERIMENT, "the default experiment", &overrides).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        run(&e, dir.path(), &mut ()).unwrap();
+        let read = |name: &str| std::fs::read_to_string(dir.path().join(name)).unwrap();
+        let summary: String = read("summary.json")
+            .lines()
+            .filter(|line| !line.contains("\"seconds\""))
+            .map(|line| format!("{line}\n"))
+            .collect();
+        let files = [
+            read("best.json"),
+            read("generations.csv"),
+            read("config.toml"),
+            summary,
+        ];
+        for (name, (text, digest)) in [
+            "best.json",
+            "generations.csv",
+            "config.toml",
+            "summary.json",
+        ]
+        .iter()
+        .zip(files.iter().zip(digests))
+        {
+            let found: String = Sha256::digest(text.as_bytes())
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            assert_eq!(found, digest, "{settings:?}: {name}");
+        }
+    }
 }
