@@ -31,6 +31,12 @@
 //! changes nothing. When the run ends its checkpoint is removed, after `summary.json`
 //! is written. The loop works in a [`RunFolder`], which this process holds locked.
 //!
+//! **Its parts.** [`run_using`] drives the run's state (the search, the generation, the
+//! budget, the best, the last generation and the records) through four steps: `start`
+//! (a new run, or one resumed from its checkpoint), `step` (one generation), `checkpoint`
+//! (when the checkpoint policy says one is due, or on a stop) and `finish` (the final
+//! post-evaluation, the test and `summary.json`).
+//!
 //! **A diverging search** (a candidate whose parameters are not all finite, as when a
 //! step size overflows) ends the run with [`RunError::Diverged`] at that generation:
 //! `best.json` keeps the best found before it, never parameters that are not numbers.
@@ -48,7 +54,7 @@ use crate::aggregation::mean;
 use crate::checkpoint::{Best, Checkpoint, CheckpointError, LastGeneration, fingerprint};
 use crate::config::{ConfigError, DEFAULT_EXPERIMENT, Experiment, PostEvaluation};
 use crate::controller::{CONTROLLER_KIND, ControllerBody, ControllerFile, FORMAT};
-use crate::eval::{Episodes, EvaluationError, Evaluator};
+use crate::eval::{Episodes, EvaluationError, Evaluator, Returns};
 use crate::files::{
     CONFIG_LIMIT, ReadError, TABLE_LIMIT, WriteError, create_new, read_text, sync_folder,
     write_atomically,
@@ -64,6 +70,7 @@ use crate::schedule::{Budget, Schedule};
 use crate::search::{AnySearch, Genotype, Search};
 use crate::seed::stream;
 use crate::seed::{FNV1A_START, fnv1a_extend};
+use crate::variation::Conditions;
 use serde::Serialize;
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
@@ -196,6 +203,20 @@ pub struct GenerationRecord {
 }
 
 impl GenerationRecord {
+    /// The record as a row of `generations.csv`, with its line end.
+    fn csv_row(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{}\n",
+            self.generation,
+            self.evaluations,
+            self.best_fitness,
+            self.mean_fitness,
+            cell(self.performance),
+            cell(self.best_performance),
+            cell(self.step_size)
+        )
+    }
+
     /// The rows of the `generations.csv` at `path`; the error names the file and row.
     pub fn read_csv(path: &Path) -> Result<Vec<GenerationRecord>, RecordsError> {
         let text = read_text(path, "a generations.csv", TABLE_LIMIT)?;
@@ -655,354 +676,443 @@ pub fn run_using(
     control: Control,
     evaluator: &dyn Episodes,
 ) -> Result<Summary, RunError> {
-    let out = folder.path();
     let started = Instant::now();
     evaluator.check(problem)?;
-    let encoding = &experiment.encoding;
-    let schedule = Schedule::new(
-        experiment.seed,
-        problem.variation_space().clone(),
-        (experiment.nee, experiment.nve),
-        experiment.frequency,
-        experiment.sampling,
-    );
-    let post_matrix = schedule.post_evaluation_matrix();
-    let best_path = out.join("best.json");
-    let csv_path = out.join("generations.csv");
-    // The controller file of the best so far.
-    let controller = |best: &Best| ControllerFile {
-        format: FORMAT.into(),
-        problem: experiment.file.problem.description(),
-        body: ControllerBody::new(encoding, &best.genotype),
-        performance: best.performance,
-        fitness: best.fitness,
-        generation: best.generation,
-        evaluations: best.evaluations,
-        seed: experiment.seed,
-    };
-    let write_best = |best: &Best| {
-        write_atomically(
-            &best_path,
-            controller(best).to_json().as_bytes(),
-            &CONTROLLER_KIND,
-        )
-    };
-    // Keeps `found` as the best if it beats the best so far, writing best.json.
-    let keep_if_better = |best: &mut Option<Best>, found: Best| -> Result<(), RunError> {
-        if beats(found.performance, best.as_ref()) {
-            write_best(&found)?;
-            *best = Some(found);
+    let context = RunContext::new(experiment, problem, evaluator, folder.path(), started);
+    let mut state = RunState::start(&context, folder, control.resume)?;
+    let mut policy = CheckpointPolicy::of(experiment);
+    while state.step(&context, observer)? {
+        let stop = control.stop.is_some_and(|s| s.load(Ordering::SeqCst));
+        if stop || policy.due(state.generation) {
+            state.checkpoint(&context)?;
+            policy.written();
         }
-        Ok(())
-    };
-    let resumed = if control.resume {
-        Checkpoint::read(out, experiment)?
-    } else {
-        None
-    };
-    let (mut search, mut generation, mut budget, mut best, mut last_generation, mut csv, before) =
-        match resumed {
-            Some(c) => {
-                // Checked before anything is written.
-                let csv = Records::check(csv_path, c.csv_bytes, c.csv_hash)?;
-                match &c.best {
-                    Some(b) => write_best(b)?,
-                    None => remove_if_present(&best_path)?,
-                }
-                let csv = csv.cut()?;
-                let budget = Budget::resumed(experiment.budget, c.evaluations);
-                (
-                    c.search,
-                    c.generation,
-                    budget,
-                    c.best,
-                    c.last_generation,
-                    csv,
-                    c.seconds,
-                )
-            }
-            None => {
-                if control.resume {
-                    // Interrupted before its first checkpoint: it starts again.
-                    folder.clear()?;
-                } else if run_folder_files(out)?
-                    .iter()
-                    .any(|f| *f != folder.lock_path())
-                {
-                    return Err(FolderError::Exists(out.to_path_buf()).into());
-                }
-                let config = out.join("config.toml");
-                write_atomically(&config, experiment.to_toml().as_bytes(), &CONFIG_KIND)?;
-                let csv = Records::create(csv_path)?;
-                sync_folder(out).map_err(io_error(out))?;
-                let budget = Budget::new(experiment.budget);
-                (experiment.search(), 0, budget, None, None, csv, 0.0)
-            }
-        };
-    let seconds = || before + started.elapsed().as_secs_f64();
-    let every_generation = experiment.post_evaluation == PostEvaluation::Best;
-    let experiment_fingerprint = fingerprint(experiment);
-    // The checkpoint of the run after `generation` generations.
-    let checkpoint = |search: &AnySearch,
-                      generation: u64,
-                      evaluations: u64,
-                      best: &Option<Best>,
-                      last_generation: &Option<LastGeneration>,
-                      csv: &mut Records|
-     -> Result<(), RunError> {
-        csv.sync()?;
-        Checkpoint {
-            rone: env!("CARGO_PKG_VERSION").into(),
-            experiment: experiment_fingerprint.clone(),
-            generation,
-            evaluations,
-            seconds: seconds(),
-            search: search.clone(),
-            best: best.clone(),
-            last_generation: last_generation.clone(),
-            csv_bytes: csv.bytes,
-            csv_hash: csv.hash,
-        }
-        .write(out)?;
-        Ok(())
-    };
-    // An evaluation's error; a lost generation first checkpoints the run as `before`
-    // (the search before the generation) holds it.
-    let interrupted = |error: EvaluationError,
-                       before: Option<&AnySearch>,
-                       generation: u64,
-                       evaluations: u64,
-                       best: &Option<Best>,
-                       last_generation: &Option<LastGeneration>,
-                       csv: &mut Records|
-     -> RunError {
-        match (error, before) {
-            (EvaluationError::Episode(e), _) => RunError::Episode(e),
-            (EvaluationError::Lost(why), Some(search)) => {
-                match checkpoint(search, generation, evaluations, best, last_generation, csv) {
-                    Ok(()) => RunError::Interrupted {
-                        why,
-                        folder: out.to_path_buf(),
-                        generations: generation,
-                    },
-                    Err(e) => e,
-                }
-            }
-            (EvaluationError::Lost(why), None) => RunError::Episode(EpisodeError(why)),
-        }
-    };
-    let every = experiment.file.run.checkpoint_every as u64;
-    let interval = experiment.file.run.checkpoint_seconds;
-    let mut last_checkpoint = Instant::now();
-    let mut epoch = schedule.epoch(generation);
-    let mut matrix = schedule.evaluation_matrix(generation);
-    let keep_before = evaluator.can_lose_work();
-    loop {
-        let before = keep_before.then(|| search.clone());
-        let mut candidates = search.ask(&mut stream(experiment.seed, "ask", generation));
-        let told = candidates.len();
-        candidates.extend(search.extra_candidate());
-        if !candidates.iter().all(Genotype::is_finite) {
-            return Err(RunError::Diverged {
-                folder: out.to_path_buf(),
-                generation,
-                step_size: search.step_size(),
-                has_best: best.is_some(),
+        if stop {
+            return Err(RunError::Stopped {
+                folder: context.out.to_path_buf(),
+                generations: state.generation,
             });
         }
-        let post_cost = if every_generation { experiment.nve } else { 0 };
+    }
+    observer.finishing();
+    state.finish(&context)
+}
+
+/// What a run holds fixed for its life: the experiment, its problem and evaluator, the
+/// folder, and the schedule of conditions.
+struct RunContext<'a> {
+    experiment: &'a Experiment,
+    problem: &'a dyn Problem,
+    evaluator: &'a dyn Episodes,
+    out: &'a Path,
+    schedule: Schedule,
+    /// The fixed conditions of the post-evaluation.
+    post_matrix: Vec<Conditions>,
+    /// The experiment as its checkpoints record it.
+    fingerprint: String,
+    /// When this process took the run up.
+    started: Instant,
+    /// Whether every generation's best is post-evaluated (else only the last generation).
+    every_generation: bool,
+}
+
+impl<'a> RunContext<'a> {
+    fn new(
+        experiment: &'a Experiment,
+        problem: &'a dyn Problem,
+        evaluator: &'a dyn Episodes,
+        out: &'a Path,
+        started: Instant,
+    ) -> Self {
+        let schedule = Schedule::new(
+            experiment.seed,
+            problem.variation_space().clone(),
+            (experiment.nee, experiment.nve),
+            experiment.frequency,
+            experiment.sampling,
+        );
+        RunContext {
+            experiment,
+            problem,
+            evaluator,
+            out,
+            post_matrix: schedule.post_evaluation_matrix(),
+            schedule,
+            fingerprint: fingerprint(experiment),
+            started,
+            every_generation: experiment.post_evaluation == PostEvaluation::Best,
+        }
+    }
+
+    /// Scores `candidates` on `conditions`.
+    fn evaluate(
+        &self,
+        candidates: &[Genotype],
+        conditions: &[Conditions],
+    ) -> Result<Returns, EvaluationError> {
+        self.evaluator.evaluate(
+            self.problem,
+            &self.experiment.encoding,
+            candidates,
+            conditions,
+        )
+    }
+
+    /// Writes `best.json`, the controller file of `best`.
+    fn write_best(&self, best: &Best) -> Result<(), RunError> {
+        let experiment = self.experiment;
+        let file = ControllerFile {
+            format: FORMAT.into(),
+            problem: experiment.file.problem.description(),
+            body: ControllerBody::new(&experiment.encoding, &best.genotype),
+            performance: best.performance,
+            fitness: best.fitness,
+            generation: best.generation,
+            evaluations: best.evaluations,
+            seed: experiment.seed,
+        };
+        let path = self.out.join("best.json");
+        write_atomically(&path, file.to_json().as_bytes(), &CONTROLLER_KIND)?;
+        Ok(())
+    }
+}
+
+/// When a run writes a checkpoint between generations: every `every` generations, and
+/// once `interval` seconds have passed since the last one (0 turns either off).
+struct CheckpointPolicy {
+    every: u64,
+    interval: f64,
+    last: Instant,
+}
+
+impl CheckpointPolicy {
+    fn of(experiment: &Experiment) -> Self {
+        CheckpointPolicy {
+            every: experiment.file.run.checkpoint_every as u64,
+            interval: experiment.file.run.checkpoint_seconds,
+            last: Instant::now(),
+        }
+    }
+
+    /// Whether a checkpoint is due after `generations` generations.
+    fn due(&self, generations: u64) -> bool {
+        (self.every > 0 && generations.is_multiple_of(self.every))
+            || (self.interval > 0.0 && self.last.elapsed().as_secs_f64() >= self.interval)
+    }
+
+    /// Notes that a checkpoint was just written.
+    fn written(&mut self) {
+        self.last = Instant::now();
+    }
+}
+
+/// A run between two generations: what its checkpoint holds, and the conditions of the
+/// current epoch.
+struct RunState {
+    search: AnySearch,
+    /// Generations run.
+    generation: u64,
+    budget: Budget,
+    best: Option<Best>,
+    /// The last generation, where only it is post-evaluated.
+    last_generation: Option<LastGeneration>,
+    records: Records,
+    /// Seconds the run ran before this process took it up.
+    seconds_before: f64,
+    epoch: u64,
+    matrix: Vec<Conditions>,
+}
+
+/// What a lost evaluation may have changed, as it was before the evaluation: the run's
+/// checkpoint then holds it so.
+struct Before {
+    search: AnySearch,
+    budget: Budget,
+    best: Option<Best>,
+}
+
+impl RunState {
+    /// The run in `folder`: resumed from its checkpoint when `resume` and it has one,
+    /// else a new run (resumed before its first checkpoint, it starts again).
+    fn start(context: &RunContext<'_>, folder: &RunFolder, resume: bool) -> Result<Self, RunError> {
+        let out = context.out;
+        if resume {
+            if let Some(checkpoint) = Checkpoint::read(out, context.experiment)? {
+                return Self::resume(context, checkpoint);
+            }
+            folder.clear()?;
+        } else if run_folder_files(out)?
+            .iter()
+            .any(|f| *f != folder.lock_path())
+        {
+            return Err(FolderError::Exists(out.to_path_buf()).into());
+        }
+        let experiment = context.experiment;
+        let config = out.join("config.toml");
+        write_atomically(&config, experiment.to_toml().as_bytes(), &CONFIG_KIND)?;
+        let records = Records::create(out.join("generations.csv"))?;
+        sync_folder(out).map_err(io_error(out))?;
+        Ok(RunState {
+            search: experiment.search(),
+            generation: 0,
+            budget: Budget::new(experiment.budget),
+            best: None,
+            last_generation: None,
+            records,
+            seconds_before: 0.0,
+            epoch: context.schedule.epoch(0),
+            matrix: context.schedule.evaluation_matrix(0),
+        })
+    }
+
+    /// The run of `checkpoint`, its `generations.csv` checked against it before anything
+    /// is written, then cut back to it and `best.json` written from it.
+    fn resume(context: &RunContext<'_>, checkpoint: Checkpoint) -> Result<Self, RunError> {
+        let csv_path = context.out.join("generations.csv");
+        let records = Records::check(csv_path, checkpoint.csv_bytes, checkpoint.csv_hash)?;
+        match &checkpoint.best {
+            Some(b) => context.write_best(b)?,
+            None => remove_if_present(&context.out.join("best.json"))?,
+        }
+        let generation = checkpoint.generation;
+        Ok(RunState {
+            search: checkpoint.search,
+            generation,
+            budget: Budget::resumed(context.experiment.budget, checkpoint.evaluations),
+            best: checkpoint.best,
+            last_generation: checkpoint.last_generation,
+            records: records.cut()?,
+            seconds_before: checkpoint.seconds,
+            epoch: context.schedule.epoch(generation),
+            matrix: context.schedule.evaluation_matrix(generation),
+        })
+    }
+
+    /// Seconds the run has run, in this process and before.
+    fn seconds(&self, context: &RunContext<'_>) -> f64 {
+        self.seconds_before + context.started.elapsed().as_secs_f64()
+    }
+
+    /// What a lost evaluation from here would rewind to.
+    fn before(&self) -> Before {
+        Before {
+            search: self.search.clone(),
+            budget: self.budget,
+            best: self.best.clone(),
+        }
+    }
+
+    /// Runs one generation: asks for its candidates, scores them on the epoch's
+    /// conditions, tells the search, post-evaluates the best (where every generation's
+    /// is) and records the generation. `false`, with nothing run, when the budget has no
+    /// room for it.
+    fn step(
+        &mut self,
+        context: &RunContext<'_>,
+        observer: &mut dyn Observer,
+    ) -> Result<bool, RunError> {
+        let experiment = context.experiment;
+        let generation = self.generation;
+        let mut before = context.evaluator.can_lose_work().then(|| self.before());
+        let seed = experiment.seed;
+        let mut candidates = self.search.ask(&mut stream(seed, "ask", generation));
+        let told = candidates.len();
+        candidates.extend(self.search.extra_candidate());
+        if !candidates.iter().all(Genotype::is_finite) {
+            return Err(RunError::Diverged {
+                folder: context.out.to_path_buf(),
+                generation,
+                step_size: self.search.step_size(),
+                has_best: self.best.is_some(),
+            });
+        }
+        let post_cost = if context.every_generation {
+            experiment.nve
+        } else {
+            0
+        };
         let cost = (candidates.len() * experiment.nee + post_cost) as u64;
         // Post-evaluating the last generation's candidates at the end needs room for
         // this generation's (their number may change with restarts).
-        let reserve = if every_generation {
+        let reserve = if context.every_generation {
             0
         } else {
             (candidates.len() * experiment.nve) as u64
         };
-        if !budget.fits(cost + reserve) {
-            break;
+        if !self.budget.fits(cost + reserve) {
+            return Ok(false);
         }
-        if schedule.epoch(generation) != epoch {
-            epoch = schedule.epoch(generation);
-            matrix = schedule.evaluation_matrix(generation);
+        if context.schedule.epoch(generation) != self.epoch {
+            self.epoch = context.schedule.epoch(generation);
+            self.matrix = context.schedule.evaluation_matrix(generation);
         }
-        let lost = |error, csv: &mut Records| {
-            interrupted(
-                error,
-                before.as_ref(),
-                generation,
-                budget.used(),
-                &best,
-                &last_generation,
-                csv,
-            )
+        let returns = match context.evaluate(&candidates, &self.matrix) {
+            Ok(returns) => returns,
+            Err(e) => return Err(self.interrupted(context, e, before.take())),
         };
-        let returns = evaluator
-            .evaluate(problem, encoding, &candidates, &matrix)
-            .map_err(|e| lost(e, &mut csv))?;
-        budget.charge(returns.episodes());
+        self.budget.charge(returns.episodes());
         let fitness = returns.aggregate(experiment.aggregation);
         let champion = ranking(&fitness)[0];
-        search.tell(
-            &fitness[..told],
-            &mut stream(experiment.seed, "tell", generation),
-        );
-        let performance = if every_generation {
-            let post = evaluator
-                .evaluate(
-                    problem,
-                    encoding,
-                    &candidates[champion..=champion],
-                    &post_matrix,
-                )
-                .map_err(|e| {
-                    interrupted(
-                        e,
-                        before.as_ref(),
-                        generation,
-                        budget.used() - returns.episodes(),
-                        &best,
-                        &last_generation,
-                        &mut csv,
-                    )
-                })?;
-            budget.charge(post.episodes());
+        self.search
+            .tell(&fitness[..told], &mut stream(seed, "tell", generation));
+        let performance = if context.every_generation {
+            let champions = &candidates[champion..=champion];
+            let post = match context.evaluate(champions, &context.post_matrix) {
+                Ok(post) => post,
+                Err(e) => return Err(self.interrupted(context, e, before.take())),
+            };
+            self.budget.charge(post.episodes());
             let performance = experiment.aggregation.of(post.row(0));
-            keep_if_better(
-                &mut best,
-                Best {
-                    genotype: candidates[champion].clone(),
-                    performance,
-                    fitness: fitness[champion],
-                    generation,
-                    evaluations: budget.used(),
-                },
-            )?;
+            let found = Best {
+                genotype: candidates[champion].clone(),
+                performance,
+                fitness: fitness[champion],
+                generation,
+                evaluations: self.budget.used(),
+            };
+            self.keep_if_better(context, found)?;
             Some(performance)
         } else {
             None
         };
         let record = GenerationRecord {
             generation,
-            evaluations: budget.used(),
+            evaluations: self.budget.used(),
             best_fitness: fitness[champion],
             mean_fitness: mean(&fitness[..told]),
             performance,
-            best_performance: best.as_ref().map(|b| b.performance),
-            step_size: search.step_size(),
+            best_performance: self.best.as_ref().map(|b| b.performance),
+            step_size: self.search.step_size(),
         };
-        csv.append(&format!(
-            "{},{},{},{},{},{},{}\n",
-            record.generation,
-            record.evaluations,
-            record.best_fitness,
-            record.mean_fitness,
-            cell(record.performance),
-            cell(record.best_performance),
-            cell(record.step_size)
-        ))?;
-        observer.generation(&record, &budget);
-        if !every_generation {
-            last_generation = Some(LastGeneration {
+        self.records.append(&record.csv_row())?;
+        observer.generation(&record, &self.budget);
+        if !context.every_generation {
+            self.last_generation = Some(LastGeneration {
                 generation,
                 candidates,
                 fitness,
             });
         }
-        generation += 1;
-        let stop = control.stop.is_some_and(|s| s.load(Ordering::SeqCst));
-        let due = stop
-            || (every > 0 && generation % every == 0)
-            || (interval > 0.0 && last_checkpoint.elapsed().as_secs_f64() >= interval);
-        if due {
-            checkpoint(
-                &search,
-                generation,
-                budget.used(),
-                &best,
-                &last_generation,
-                &mut csv,
-            )?;
-            last_checkpoint = Instant::now();
+        self.generation += 1;
+        Ok(true)
+    }
+
+    /// Keeps `found` as the best if it beats the best so far, writing `best.json`.
+    fn keep_if_better(&mut self, context: &RunContext<'_>, found: Best) -> Result<(), RunError> {
+        if beats(found.performance, self.best.as_ref()) {
+            context.write_best(&found)?;
+            self.best = Some(found);
         }
-        if stop {
-            return Err(RunError::Stopped {
-                folder: out.to_path_buf(),
-                generations: generation,
-            });
+        Ok(())
+    }
+
+    /// Writes the checkpoint of the run as it stands, its records synced first.
+    fn checkpoint(&mut self, context: &RunContext<'_>) -> Result<(), RunError> {
+        self.records.sync()?;
+        Checkpoint {
+            rone: env!("CARGO_PKG_VERSION").into(),
+            experiment: context.fingerprint.clone(),
+            generation: self.generation,
+            evaluations: self.budget.used(),
+            seconds: self.seconds(context),
+            search: self.search.clone(),
+            best: self.best.clone(),
+            last_generation: self.last_generation.clone(),
+            csv_bytes: self.records.bytes,
+            csv_hash: self.records.hash,
+        }
+        .write(context.out)?;
+        Ok(())
+    }
+
+    /// The run's error for an evaluation's `error`. A lost evaluation first checkpoints
+    /// the run as `before` holds it (none where the evaluator cannot lose work).
+    fn interrupted(
+        &mut self,
+        context: &RunContext<'_>,
+        error: EvaluationError,
+        before: Option<Before>,
+    ) -> RunError {
+        match (error, before) {
+            (EvaluationError::Episode(e), _) => RunError::Episode(e),
+            (EvaluationError::Lost(why), None) => RunError::Episode(EpisodeError(why)),
+            (EvaluationError::Lost(why), Some(before)) => {
+                self.search = before.search;
+                self.budget = before.budget;
+                self.best = before.best;
+                match self.checkpoint(context) {
+                    Ok(()) => RunError::Interrupted {
+                        why,
+                        folder: context.out.to_path_buf(),
+                        generations: self.generation,
+                    },
+                    Err(e) => e,
+                }
+            }
         }
     }
-    // Lost at the end, the run checkpoints its state after the last generation: resumed,
-    // it goes straight to this final post-evaluation and test.
-    observer.finishing();
-    let (best_before, used_before) = (best.clone(), budget.used());
-    let mut lost_at_end = |error| {
-        interrupted(
-            error,
-            Some(&search),
-            generation,
-            used_before,
-            &best_before,
-            &last_generation,
-            &mut csv,
-        )
-    };
-    if let Some(last) = &last_generation {
-        let post = evaluator
-            .evaluate(problem, encoding, &last.candidates, &post_matrix)
-            .map_err(&mut lost_at_end)?;
-        budget.charge(post.episodes());
-        let performance = post.aggregate(experiment.aggregation);
-        let chosen = ranking(&performance)[0];
-        keep_if_better(
-            &mut best,
-            Best {
+
+    /// Ends the run once its budget is spent: post-evaluates the last generation (where
+    /// only it is post-evaluated), tests the best, writes `summary.json` and removes the
+    /// checkpoint. Lost here, the run checkpoints its state after the last generation:
+    /// resumed, it goes straight to this final post-evaluation and test.
+    fn finish(mut self, context: &RunContext<'_>) -> Result<Summary, RunError> {
+        let experiment = context.experiment;
+        let mut before = Some(self.before());
+        if let Some(last) = self.last_generation.clone() {
+            let post = match context.evaluate(&last.candidates, &context.post_matrix) {
+                Ok(post) => post,
+                Err(e) => return Err(self.interrupted(context, e, before.take())),
+            };
+            self.budget.charge(post.episodes());
+            let performance = post.aggregate(experiment.aggregation);
+            let chosen = ranking(&performance)[0];
+            let found = Best {
                 genotype: last.candidates[chosen].clone(),
                 performance: performance[chosen],
                 fitness: last.fitness[chosen],
                 generation: last.generation,
-                evaluations: budget.used(),
-            },
-        )?;
+                evaluations: self.budget.used(),
+            };
+            self.keep_if_better(context, found)?;
+        }
+        // Validation makes the first generation fit in the budget; only a checkpoint that
+        // this run did not write can leave none.
+        let best = self
+            .best
+            .clone()
+            .ok_or_else(|| RunError::NoBest(context.out.to_path_buf()))?;
+        let test = if experiment.test_episodes > 0 {
+            let matrix = context.schedule.test_matrix(experiment.test_episodes);
+            let scores = match context.evaluate(std::slice::from_ref(&best.genotype), &matrix) {
+                Ok(scores) => scores,
+                Err(e) => return Err(self.interrupted(context, e, before.take())),
+            };
+            Some(ScoreSummary::of(scores.row(0)))
+        } else {
+            None
+        };
+        let summary = Summary {
+            format: SUMMARY_FORMAT,
+            generations: self.generation,
+            evaluations: self.budget.used(),
+            budget: self.budget.limit(),
+            best_performance: best.performance,
+            best_fitness: best.fitness,
+            best_generation: best.generation,
+            best_evaluations: best.evaluations,
+            test,
+            seed: experiment.seed,
+            threads: context.evaluator.threads(),
+            seconds: self.seconds(context),
+            restarts: self.search.restarts().to_vec(),
+        };
+        let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
+        let summary_path = context.out.join("summary.json");
+        write_atomically(&summary_path, json.as_bytes(), &SUMMARY_KIND)?;
+        remove_if_present(&Checkpoint::path(context.out))?;
+        Ok(summary)
     }
-
-    // Validation makes the first generation fit in the budget; only a checkpoint that
-    // this run did not write can leave none.
-    let best = best.ok_or_else(|| RunError::NoBest(out.to_path_buf()))?;
-    let test = if experiment.test_episodes > 0 {
-        let matrix = schedule.test_matrix(experiment.test_episodes);
-        let scores = evaluator
-            .evaluate(
-                problem,
-                encoding,
-                std::slice::from_ref(&best.genotype),
-                &matrix,
-            )
-            .map_err(&mut lost_at_end)?;
-        Some(ScoreSummary::of(scores.row(0)))
-    } else {
-        None
-    };
-    let summary = Summary {
-        format: SUMMARY_FORMAT,
-        generations: generation,
-        evaluations: budget.used(),
-        budget: budget.limit(),
-        best_performance: best.performance,
-        best_fitness: best.fitness,
-        best_generation: best.generation,
-        best_evaluations: best.evaluations,
-        test,
-        seed: experiment.seed,
-        threads: evaluator.threads(),
-        seconds: seconds(),
-        restarts: search.restarts().to_vec(),
-    };
-    let json = serde_json::to_string_pretty(&summary).expect("a summary always serialises");
-    let summary_path = out.join("summary.json");
-    write_atomically(&summary_path, json.as_bytes(), &SUMMARY_KIND)?;
-    remove_if_present(&Checkpoint::path(out))?;
-    Ok(summary)
 }
 
 /// Removes the file `path` (one of the run's own) if it is there.
