@@ -10,9 +10,7 @@ use rone::eval::threads_or_cores;
 use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, CarSetup, Gears, Torcs};
-use rone::run::{
-    Control, GenerationRecord, Observer, RunError, Start, prepare, run_using, run_with,
-};
+use rone::run::{GenerationRecord, Observer, Run, RunError, Start, prepare};
 use rone::run_folder::RunFolder;
 use rone::schedule::Budget;
 use rone::sweep::{Shard, SlurmArray, Sweep, SweepError, SweepOptions};
@@ -526,29 +524,24 @@ fn run_experiment(
         .progress_chars("=> "),
     );
     let mut progress = Progress(bar);
-    let problem = experiment.file.problem.build();
-    let control = Control {
-        resume,
-        stop: Some(stop),
+    let cluster = match ranks {
+        Some(transport) => Some(Cluster::start(
+            transport,
+            experiment,
+            Some(stop),
+            rank_timeout()?,
+        )?),
+        None => None,
     };
-    let (result, traffic) = match ranks {
-        None => (
-            run_with(experiment, problem.as_ref(), folder, &mut progress, control),
-            None,
-        ),
-        Some(transport) => {
-            let cluster = Cluster::start(transport, experiment, Some(stop), rank_timeout()?)?;
-            let result = run_using(
-                experiment,
-                problem.as_ref(),
-                folder,
-                &mut progress,
-                control,
-                &cluster,
-            );
-            (result, Some((transport.size(), cluster.traffic())))
-        }
-    };
+    let mut run = Run::new(experiment)
+        .observer(&mut progress)
+        .resume(resume)
+        .stop_when(stop);
+    if let Some(cluster) = &cluster {
+        run = run.episodes(cluster);
+    }
+    let result = run.run_in(folder);
+    let traffic = ranks.zip(cluster).map(|(t, c)| (t.size(), c.traffic()));
     progress.0.finish_and_clear();
     let summary = result?;
     if let (Some((ranks, traffic)), false) = (traffic, quiet) {

@@ -4,8 +4,7 @@
 //! tests under a real `mpirun`.
 
 use rone::config::Experiment;
-use rone::run::{Control, RunError, run_using, run_with};
-use rone::run_folder::RunFolder;
+use rone::run::{Run, RunError};
 use rone::sweep::Sweep;
 use rone_mpi::transport::Local;
 use rone_mpi::{Cluster, Transport, quit_all, serve};
@@ -30,7 +29,7 @@ fn run_over(
     transports: &[impl Transport + Sync],
     experiment: &Experiment,
     dir: &Path,
-    control: Control,
+    resume: bool,
 ) -> Result<rone::run::Summary, RunError> {
     std::thread::scope(|scope| {
         for transport in &transports[1..] {
@@ -38,16 +37,10 @@ fn run_over(
         }
         let cluster =
             Cluster::start(&transports[0], experiment, None, Duration::from_secs(2)).unwrap();
-        let problem = experiment.file.problem.build();
-        let folder = RunFolder::for_run(dir, control.resume).unwrap();
-        let result = run_using(
-            experiment,
-            problem.as_ref(),
-            &folder,
-            &mut (),
-            control,
-            &cluster,
-        );
+        let result = Run::new(experiment)
+            .episodes(&cluster)
+            .resume(resume)
+            .run(dir);
         quit_all(&transports[0]);
         result
     })
@@ -77,21 +70,14 @@ fn runs_over_one_two_and_three_ranks_give_the_bits_of_one_thread() {
         one_thread.push("run.threads=1");
         let reference = tempfile::tempdir().unwrap();
         let e = experiment(&one_thread);
-        run_with(
-            &e,
-            e.file.problem.build().as_ref(),
-            &RunFolder::empty(reference.path()).unwrap(),
-            &mut (),
-            Control::default(),
-        )
-        .unwrap();
+        Run::new(&e).run(reference.path()).unwrap();
         for (ranks, threads) in [(1, 1), (2, 1), (3, 2)] {
             let mut spread = settings.clone();
             let threads = format!("run.threads={threads}");
             spread.push(&threads);
             let e = experiment(&spread);
             let dir = tempfile::tempdir().unwrap();
-            let summary = run_over(&Local::job(ranks), &e, dir.path(), Control::default()).unwrap();
+            let summary = run_over(&Local::job(ranks), &e, dir.path(), false).unwrap();
             assert_eq!(summary.threads, ranks * e.threads, "{algorithm:?}");
             assert_eq!(
                 outputs(dir.path()),
@@ -144,15 +130,7 @@ fn a_silent_rank_ends_the_run_with_a_checkpoint_that_resumes_to_the_same_bits() 
     ];
     let e = experiment(&settings);
     let reference = tempfile::tempdir().unwrap();
-    let problem = e.file.problem.build();
-    run_with(
-        &e,
-        problem.as_ref(),
-        &RunFolder::empty(reference.path()).unwrap(),
-        &mut (),
-        Control::default(),
-    )
-    .unwrap();
+    Run::new(&e).run(reference.path()).unwrap();
 
     let transports: Vec<GoesSilent> = Local::job(3)
         .into_iter()
@@ -163,7 +141,7 @@ fn a_silent_rank_ends_the_run_with_a_checkpoint_that_resumes_to_the_same_bits() 
         .collect();
     let dir = tempfile::tempdir().unwrap();
     let started = Instant::now();
-    let error = run_over(&transports, &e, dir.path(), Control::default()).unwrap_err();
+    let error = run_over(&transports, &e, dir.path(), false).unwrap_err();
     let message = error.to_string();
     assert!(
         matches!(error, RunError::Interrupted { generations, .. } if generations > 0),
@@ -178,12 +156,7 @@ fn a_silent_rank_ends_the_run_with_a_checkpoint_that_resumes_to_the_same_bits() 
     assert!(rone::checkpoint::Checkpoint::path(dir.path()).exists());
 
     // Resumed on one rank (here: its threads), the run ends as if never interrupted.
-    let resume = Control {
-        resume: true,
-        stop: None,
-    };
-    let folder = RunFolder::open(dir.path()).unwrap();
-    run_with(&e, problem.as_ref(), &folder, &mut (), resume).unwrap();
+    Run::new(&e).resume(true).run(dir.path()).unwrap();
     assert_eq!(outputs(dir.path()), outputs(reference.path()));
 }
 

@@ -22,7 +22,7 @@ use rone::config::{Experiment, ProblemConfig};
 use rone::eval::{Episodes, EvaluationError, Returns, block_size};
 use rone::files::{CONFIG_LIMIT, read_text};
 use rone::problems::{EpisodeError, Problem};
-use rone::run::{Control, GenerationRecord, Observer, RunError, run_using};
+use rone::run::{GenerationRecord, Observer, Run, RunError};
 use rone::run_folder::{FolderError, RunFolder, is_finished};
 use rone::schedule::Budget;
 use rone::search::{Encoding, Genotype};
@@ -275,7 +275,6 @@ pub fn run_external(
         let (folder, _) = RunFolder::create(&out, force, &[]).map_err(|e| folder_error(e, &out))?;
         (folder, false)
     };
-    let problem = experiment.file.problem.build();
     let stopping = Stopping::default();
     let stop = AtomicBool::new(false);
     let episodes = PoolEpisodes {
@@ -288,19 +287,13 @@ pub fn run_external(
         stop: &stop,
         stopping: &stopping,
     };
-    let control = Control {
-        resume: resuming,
-        stop: Some(&stop),
-    };
     let result = py.detach(|| {
-        run_using(
-            &experiment,
-            problem.as_ref(),
-            &folder,
-            &mut observer,
-            control,
-            &episodes,
-        )
+        Run::new(&experiment)
+            .episodes(&episodes)
+            .observer(&mut observer)
+            .resume(resuming)
+            .stop_when(&stop)
+            .run_in(&folder)
     });
     match result {
         Ok(_) => Ok(()),

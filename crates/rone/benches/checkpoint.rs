@@ -8,8 +8,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use rone::checkpoint::Checkpoint;
 use rone::config::{DEFAULT_EXPERIMENT, Experiment};
-use rone::run::{Control, GenerationRecord, Observer, run_with};
-use rone::run_folder::RunFolder;
+use rone::run::{GenerationRecord, Observer, Run};
 use rone::schedule::Budget;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -36,19 +35,11 @@ fn checkpoints(c: &mut Criterion) {
         let experiment = Experiment::load(DEFAULT_EXPERIMENT, "default", &settings).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let stop = AtomicBool::new(false);
-        let problem = experiment.file.problem.build();
-        let control = Control {
-            resume: false,
-            stop: Some(&stop),
-        };
-        run_with(
-            &experiment,
-            problem.as_ref(),
-            &RunFolder::empty(dir.path()).unwrap(),
-            &mut StopAt50(&stop),
-            control,
-        )
-        .unwrap_err();
+        Run::new(&experiment)
+            .observer(&mut StopAt50(&stop))
+            .stop_when(&stop)
+            .run(dir.path())
+            .unwrap_err();
         let checkpoint = Checkpoint::read(dir.path(), &experiment).unwrap().unwrap();
         eprintln!(
             "{name}: {} bytes",

@@ -20,9 +20,9 @@
 //! **Checkpoints and resuming.** At the end of a generation the loop writes a
 //! [`Checkpoint`] into the run folder when `run.checkpoint_every` generations have passed
 //! since the run began (a multiple of it), when `run.checkpoint_seconds` of wall time
-//! have passed since the last one, or when it is asked to stop ([`Control::stop`]); it
+//! have passed since the last one, or when it is asked to stop ([`Run::stop_when`]); it
 //! first syncs `generations.csv` to disk, so the rows the checkpoint counts are there.
-//! Resumed ([`Control::resume`]), a run continues from the folder's checkpoint (or from
+//! Resumed ([`Run::resume`]), a run continues from the folder's checkpoint (or from
 //! the start, if it has none): `generations.csv` is cut back to the checkpoint's rows,
 //! `best.json` rewritten from its best, and every later generation is the one an
 //! uninterrupted run would have run, so the files come out byte for byte the same. Every
@@ -31,19 +31,20 @@
 //! changes nothing. When the run ends its checkpoint is removed, after `summary.json`
 //! is written. The loop works in a [`RunFolder`], which this process holds locked.
 //!
-//! **Its parts.** [`run_using`] drives the run's state (the search, the generation, the
-//! budget, the best, the last generation and the records) through four steps: `start`
-//! (a new run, or one resumed from its checkpoint), `step` (one generation), `checkpoint`
-//! (when the checkpoint policy says one is due, or on a stop) and `finish` (the final
-//! post-evaluation, the test and `summary.json`).
+//! **Its parts.** A [`Run`] is set up step by step (its problem, its threads or another
+//! evaluator, an observer, resume and stop), then [`Run::run_in`] drives the run's state
+//! (the search, the generation, the budget, the best, the last generation and the
+//! records) through four steps: `start` (a new run, or one resumed from its checkpoint),
+//! `step` (one generation), `checkpoint` (when the checkpoint policy says one is due, or
+//! on a stop) and `finish` (the final post-evaluation, the test and `summary.json`).
 //!
 //! **A diverging search** (a candidate whose parameters are not all finite, as when a
 //! step size overflows) ends the run with [`RunError::Diverged`] at that generation:
 //! `best.json` keeps the best found before it, never parameters that are not numbers.
 //!
 //! **Episodes elsewhere.** The loop asks an [`Episodes`] for its matrices: this
-//! process's threads ([`run_with`]) or the ranks of an MPI job ([`run_using`] with the
-//! `rone-mpi` crate's cluster), with the same bits. One that can lose a generation
+//! process's threads (the default, or [`Run::threads`]) or the ranks of an MPI job
+//! ([`Run::episodes`] with the `rone-mpi` crate's cluster), with the same bits. One that can lose a generation
 //! midway (a rank dies or stops answering) makes the loop keep the search's state from
 //! before each generation; on the loss it writes a checkpoint of the run as it was before
 //! that generation and ends with [`RunError::Interrupted`], so that no score is made up
@@ -598,104 +599,150 @@ fn stale_temporaries(dir: &Path) -> Vec<String> {
         .collect()
 }
 
-/// How a run starts, and when it stops before its budget is spent.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Control<'a> {
-    /// Continue the run in the folder from its checkpoint (from the start if it has
-    /// none) rather than start a new one.
-    pub resume: bool,
-    /// When set (by a signal handler), the run stops at the end of the current
-    /// generation, after a checkpoint, with [`RunError::Stopped`].
-    pub stop: Option<&'a AtomicBool>,
+/// A run of an experiment, set up step by step and then run in its folder: the one way
+/// every front door (the CLI, sweeps, MPI, Python) starts or resumes a run.
+///
+/// ```no_run
+/// use rone::config::{DEFAULT_EXPERIMENT, Experiment};
+/// use rone::run::Run;
+///
+/// let experiment = Experiment::load(DEFAULT_EXPERIMENT, "the default experiment", &[])?;
+/// let summary = Run::new(&experiment).threads(2).run(std::path::Path::new("runs/mine"))?;
+/// println!("best performance {}", summary.best_performance);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct Run<'a> {
+    experiment: &'a Experiment,
+    problem: Option<&'a dyn Problem>,
+    episodes: Option<&'a dyn Episodes>,
+    observer: Option<&'a mut dyn Observer>,
+    threads: Option<usize>,
+    resume: bool,
+    stop: Option<&'a AtomicBool>,
 }
 
-/// Runs `experiment`, writing its outputs into the folder `out`, which must be empty or
-/// absent (see [`RunFolder::empty`]).
-pub fn run(
-    experiment: &Experiment,
-    out: &Path,
-    observer: &mut dyn Observer,
-) -> Result<Summary, RunError> {
-    run_on(
-        experiment,
-        experiment.file.problem.build().as_ref(),
-        out,
-        observer,
-    )
-}
+impl<'a> Run<'a> {
+    /// A new run of `experiment`, on its own problem, on `run.threads` threads, told to
+    /// no observer.
+    pub fn new(experiment: &'a Experiment) -> Self {
+        Run {
+            experiment,
+            problem: None,
+            episodes: None,
+            observer: None,
+            threads: None,
+            resume: false,
+            stop: None,
+        }
+    }
 
-/// Runs `experiment` on `problem` (the experiment's own problem, or one that wraps it to
-/// watch the episodes), writing its outputs into the folder `out`, which must be empty
-/// or absent.
-pub fn run_on(
-    experiment: &Experiment,
-    problem: &dyn Problem,
-    out: &Path,
-    observer: &mut dyn Observer,
-) -> Result<Summary, RunError> {
-    let folder = RunFolder::empty(out)?;
-    run_with(experiment, problem, &folder, observer, Control::default())
+    /// Runs the episodes on `problem` in place of the experiment's own (one that wraps
+    /// it to watch the episodes, say).
+    pub fn problem(mut self, problem: &'a dyn Problem) -> Self {
+        self.problem = Some(problem);
+        self
+    }
+
+    /// Runs the episodes on `threads` threads of this process in place of the
+    /// experiment's `run.threads`.
+    pub fn threads(mut self, threads: usize) -> Self {
+        self.threads = Some(threads);
+        self
+    }
+
+    /// Has `episodes` run the episodes (the ranks of an MPI job, a pool of Python
+    /// workers): the outputs are the same bits whatever runs them. If it loses a
+    /// generation midway, the run writes a checkpoint of its state before that
+    /// generation and ends with [`RunError::Interrupted`].
+    pub fn episodes(mut self, episodes: &'a dyn Episodes) -> Self {
+        self.episodes = Some(episodes);
+        self
+    }
+
+    /// Tells `observer` of each generation as it finishes.
+    pub fn observer(mut self, observer: &'a mut dyn Observer) -> Self {
+        self.observer = Some(observer);
+        self
+    }
+
+    /// With `true`, continues the run in the folder from its checkpoint (from the start
+    /// if it has none) rather than starting a new one.
+    pub fn resume(mut self, resume: bool) -> Self {
+        self.resume = resume;
+        self
+    }
+
+    /// Once `stop` is set (by a signal handler), stops at the end of the generation in
+    /// progress, after a checkpoint, with [`RunError::Stopped`].
+    pub fn stop_when(mut self, stop: &'a AtomicBool) -> Self {
+        self.stop = Some(stop);
+        self
+    }
+
+    /// Runs in the folder `out`: for a new run one that is empty or absent
+    /// ([`RunFolder::empty`]), resumed the run's own ([`RunFolder::open`]).
+    pub fn run(self, out: &Path) -> Result<Summary, RunError> {
+        let folder = RunFolder::for_run(out, self.resume)?;
+        self.run_in(&folder)
+    }
+
+    /// Runs in `folder`, which this process holds locked.
+    ///
+    /// A new run needs a folder that holds no run's files yet. Resumed, every check (the
+    /// checkpoint against the experiment, `generations.csv` against the checkpoint)
+    /// passes before any file is written, so a refused resume changes nothing; a folder
+    /// without a checkpoint starts again from the start.
+    pub fn run_in(self, folder: &RunFolder) -> Result<Summary, RunError> {
+        let started = Instant::now();
+        let experiment = self.experiment;
+        let own_problem;
+        let problem = match self.problem {
+            Some(problem) => problem,
+            None => {
+                own_problem = experiment.file.problem.build();
+                own_problem.as_ref()
+            }
+        };
+        let own_evaluator;
+        let evaluator = match self.episodes {
+            Some(episodes) => episodes,
+            None => {
+                let threads = self.threads.unwrap_or(experiment.threads);
+                own_evaluator = Evaluator::new(threads).map_err(|e| RunError::Threads {
+                    threads,
+                    message: e.to_string(),
+                })?;
+                &own_evaluator
+            }
+        };
+        let mut no_observer = ();
+        let observer = self.observer.unwrap_or(&mut no_observer);
+        evaluator.check(problem)?;
+        let context = RunContext::new(experiment, problem, evaluator, folder.path(), started);
+        let mut state = RunState::start(&context, folder, self.resume)?;
+        let mut policy = CheckpointPolicy::of(experiment);
+        while state.step(&context, observer)? {
+            let stop = self.stop.is_some_and(|s| s.load(Ordering::SeqCst));
+            if stop || policy.due(state.generation) {
+                state.checkpoint(&context)?;
+                policy.written();
+            }
+            if stop {
+                return Err(RunError::Stopped {
+                    folder: context.out.to_path_buf(),
+                    generations: state.generation,
+                });
+            }
+        }
+        observer.finishing();
+        state.finish(&context)
+    }
 }
 
 /// Whether `performance` beats the best so far, compared as fitness is ranked (NaN and
 /// infinities the worst).
 fn beats(performance: f64, best: Option<&Best>) -> bool {
     best.is_none_or(|b| rank_key(performance) > rank_key(b.performance))
-}
-
-/// Runs or resumes (see [`Control`]) `experiment` on `problem` in the run folder
-/// `folder`, on `run.threads` threads of this process.
-pub fn run_with(
-    experiment: &Experiment,
-    problem: &dyn Problem,
-    folder: &RunFolder,
-    observer: &mut dyn Observer,
-    control: Control,
-) -> Result<Summary, RunError> {
-    let evaluator = Evaluator::new(experiment.threads).map_err(|e| RunError::Threads {
-        threads: experiment.threads,
-        message: e.to_string(),
-    })?;
-    run_using(experiment, problem, folder, observer, control, &evaluator)
-}
-
-/// [`run_with`], its episodes run by `evaluator` (this process's threads, or the ranks of
-/// an MPI job): the outputs are the same bits whatever runs them. If the evaluator loses
-/// a generation midway, the run writes a checkpoint of its state before that generation
-/// and ends with [`RunError::Interrupted`].
-///
-/// A new run needs a folder that holds no run's files yet. Resumed, every check (the
-/// checkpoint against the experiment, `generations.csv` against the checkpoint) passes
-/// before any file is written, so a refused resume changes nothing; a folder without a
-/// checkpoint starts again from the start.
-pub fn run_using(
-    experiment: &Experiment,
-    problem: &dyn Problem,
-    folder: &RunFolder,
-    observer: &mut dyn Observer,
-    control: Control,
-    evaluator: &dyn Episodes,
-) -> Result<Summary, RunError> {
-    let started = Instant::now();
-    evaluator.check(problem)?;
-    let context = RunContext::new(experiment, problem, evaluator, folder.path(), started);
-    let mut state = RunState::start(&context, folder, control.resume)?;
-    let mut policy = CheckpointPolicy::of(experiment);
-    while state.step(&context, observer)? {
-        let stop = control.stop.is_some_and(|s| s.load(Ordering::SeqCst));
-        if stop || policy.due(state.generation) {
-            state.checkpoint(&context)?;
-            policy.written();
-        }
-        if stop {
-            return Err(RunError::Stopped {
-                folder: context.out.to_path_buf(),
-                generations: state.generation,
-            });
-        }
-    }
-    observer.finishing();
-    state.finish(&context)
 }
 
 /// What a run holds fixed for its life: the experiment, its problem and evaluator, the

@@ -71,7 +71,7 @@ use crate::files::{
     ReadError, WriteError, is_publish_temporary, publish_once, read_tail, read_text,
     write_atomically,
 };
-use crate::run::{Control, RunError, run_with};
+use crate::run::{Run, RunError};
 use crate::run_folder::{FolderError, RunFolder, is_finished, run_folder_files};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -967,9 +967,11 @@ pub fn run_in(
         RunState::Unfinished { checkpoint: true } => (RunOutcome::Resumed, true),
         RunState::Unfinished { checkpoint: false } => (RunOutcome::Redone, true),
     };
-    let control = Control { resume, stop };
-    let problem = experiment.file.problem.build();
-    run_with(experiment, problem.as_ref(), &folder, &mut (), control).map_err(failed)?;
+    let mut run = Run::new(experiment).resume(resume);
+    if let Some(stop) = stop {
+        run = run.stop_when(stop);
+    }
+    run.run_in(&folder).map_err(failed)?;
     Ok(outcome)
 }
 

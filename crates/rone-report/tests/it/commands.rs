@@ -3,7 +3,7 @@
 //! written as a page.
 
 use rone::config::Experiment;
-use rone::run::run;
+use rone::run::Run;
 use rone_report::replay::{ReplayError, write_page};
 use rone_report::reproduce::{NetworkSetUp, ReproduceError, Reproduction, Study, reproduce};
 
@@ -92,7 +92,7 @@ fn an_episode_becomes_a_page_and_a_car_is_sent_to_torcs_trace() {
     let experiment = Experiment::load("", "t", &overrides).unwrap();
     let folder = dir.path().join("run");
     std::fs::create_dir(&folder).unwrap();
-    run(&experiment, &folder, &mut ()).unwrap();
+    Run::new(&experiment).run(&folder).unwrap();
     let page = dir.path().join("replay.html");
     let frames = write_page(&folder.join("best.json"), 0, &page).unwrap();
     assert!(frames >= 1);

@@ -139,20 +139,18 @@ fn a_torcs_that_hangs_or_fails_is_retried_once_then_reported_with_its_episode() 
         .to_string();
     assert!(e.contains("failed twice") && e.contains("TORCS"), "{e}");
     // No made-up score: the run stops with the reason.
-    let e = rone::run::run_on(
-        &rone::config::Experiment::load(
-            "[problem]\nname = \"car-racing\"\ntimeout = 0.001\n[method]\nnee = 1\nnve = 1\n\
-             budget = 100\ntest_episodes = 0\n[run]\nthreads = 1\n",
-            "hang.toml",
-            &[],
-        )
-        .unwrap(),
-        &problem_with_timeout(0.001),
-        tempfile::tempdir().unwrap().path(),
-        &mut (),
+    let hang = rone::config::Experiment::load(
+        "[problem]\nname = \"car-racing\"\ntimeout = 0.001\n[method]\nnee = 1\nnve = 1\n\
+         budget = 100\ntest_episodes = 0\n[run]\nthreads = 1\n",
+        "hang.toml",
+        &[],
     )
-    .unwrap_err()
-    .to_string();
+    .unwrap();
+    let e = rone::run::Run::new(&hang)
+        .problem(&problem_with_timeout(0.001))
+        .run(tempfile::tempdir().unwrap().path())
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("did not finish within"), "{e}");
 }
 
@@ -178,7 +176,7 @@ fn a_tiny_evolution_improves_on_its_first_generation() {
         &[],
     )
     .unwrap();
-    let summary = rone::run::run(&experiment, dir.path(), &mut ()).unwrap();
+    let summary = rone::run::Run::new(&experiment).run(dir.path()).unwrap();
     let generations =
         rone::run::GenerationRecord::read_csv(&dir.path().join("generations.csv")).unwrap();
     let first = generations[0].performance.unwrap();

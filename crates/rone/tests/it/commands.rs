@@ -4,7 +4,7 @@
 
 use rone::controller::{ControllerEvaluationError, ControllerFile, evaluate};
 use rone::eval::Evaluator;
-use rone::run::{Control, RunError, Start, default_folder, prepare, run_with};
+use rone::run::{Run, RunError, Start, default_folder, prepare};
 use rone::run_folder::FolderError;
 use rone::sweep::Sweep;
 use std::path::{Path, PathBuf};
@@ -32,15 +32,9 @@ fn finished_run(folder: &Path) {
     )
     .unwrap()
     .unwrap();
-    let problem = prepared.experiment.file.problem.build();
-    run_with(
-        &prepared.experiment,
-        problem.as_ref(),
-        &prepared.folder,
-        &mut (),
-        Control::default(),
-    )
-    .unwrap();
+    Run::new(&prepared.experiment)
+        .run_in(&prepared.folder)
+        .unwrap();
 }
 
 #[test]

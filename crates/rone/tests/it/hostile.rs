@@ -7,8 +7,7 @@
 use rone::checkpoint::Checkpoint;
 use rone::config::{Experiment, ExperimentFile};
 use rone::controller::ControllerFile;
-use rone::run::{Control, GenerationRecord, RunError, run_with};
-use rone::run_folder::RunFolder;
+use rone::run::{GenerationRecord, Run};
 use rone::sweep::{Manifest, Sweep};
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -380,19 +379,11 @@ fn stopped_run(dir: &Path, settings: &[&str]) -> Experiment {
         }
     }
     let stop = AtomicBool::new(false);
-    let problem = experiment.file.problem.build();
-    let control = Control {
-        resume: false,
-        stop: Some(&stop),
-    };
-    let error = run_with(
-        &experiment,
-        problem.as_ref(),
-        &RunFolder::empty(dir).unwrap(),
-        &mut StopAt(&stop, 5),
-        control,
-    )
-    .unwrap_err();
+    let error = Run::new(&experiment)
+        .observer(&mut StopAt(&stop, 5))
+        .stop_when(&stop)
+        .run(dir)
+        .unwrap_err();
     assert!(
         error.to_string().contains("stopped after 5 generations"),
         "{error}"
@@ -402,14 +393,9 @@ fn stopped_run(dir: &Path, settings: &[&str]) -> Experiment {
 
 /// Resumes the run in `dir` with `experiment`: "accepted" if it finishes, else why not.
 fn resume_in(dir: &Path, experiment: &Experiment) -> String {
-    let problem = experiment.file.problem.build();
-    let control = Control {
-        resume: true,
-        stop: None,
-    };
-    RunFolder::open(dir)
-        .map_err(RunError::from)
-        .and_then(|folder| run_with(experiment, problem.as_ref(), &folder, &mut (), control))
+    Run::new(experiment)
+        .resume(true)
+        .run(dir)
         .map(|_| "accepted".to_string())
         .unwrap_or_else(|e| e.to_string())
 }

@@ -14,7 +14,7 @@ use rone::net::lockstep::LaneController;
 use rone::net::{Activation, Controller, NetworkKind, NetworkSpec};
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig, DoublePoleVariant, State};
 use rone::problems::{Candidate, EpisodeError, Problem};
-use rone::run::{run, run_on};
+use rone::run::Run;
 use rone::search::{Encoding, Genotype};
 use rone::seed::stream;
 use rone::variation::{Conditions, Sampling, VariationSpace};
@@ -574,8 +574,11 @@ fn a_run_writes_the_same_files_as_with_scalar_episodes() {
         let scalar = ScalarDoublePole(DoublePole::new(config));
         let (lockstep_dir, scalar_dir) =
             (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-        run(&experiment, lockstep_dir.path(), &mut ()).unwrap();
-        run_on(&experiment, &scalar, scalar_dir.path(), &mut ()).unwrap();
+        Run::new(&experiment).run(lockstep_dir.path()).unwrap();
+        Run::new(&experiment)
+            .problem(&scalar)
+            .run(scalar_dir.path())
+            .unwrap();
         for name in ["best.json", "generations.csv", "config.toml"] {
             let read = |dir: &Path| std::fs::read_to_string(dir.join(name)).unwrap();
             assert_eq!(

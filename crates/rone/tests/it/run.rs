@@ -5,7 +5,7 @@ use rone::config::{DEFAULT_EXPERIMENT, Experiment};
 use rone::eval::Evaluator;
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig};
 use rone::problems::{Candidate, EpisodeError, Problem};
-use rone::run::{run, run_on};
+use rone::run::Run;
 use rone::search::Genotype;
 use rone::variation::{Conditions, VariationSpace};
 use std::sync::Mutex;
@@ -97,7 +97,7 @@ fn the_method_holds(algorithm: &[&str]) {
         inner: DoublePole::new(&DoublePoleConfig::default()),
         calls: Mutex::new(Vec::new()),
     };
-    let summary = run_on(&e, &recorder, dir.path(), &mut ()).unwrap();
+    let summary = Run::new(&e).problem(&recorder).run(dir.path()).unwrap();
     let episodes = recorder.calls.into_inner().unwrap();
 
     // The budget counts exactly the episodes run, and a generation never overruns it.
@@ -256,7 +256,7 @@ fn same_seed_same_best(algorithm: &[&str]) {
             ]);
             let e = experiment(&overrides);
             let dir = tempfile::tempdir().unwrap();
-            let summary = run(&e, dir.path(), &mut ()).unwrap();
+            let summary = Run::new(&e).run(dir.path()).unwrap();
             assert_eq!(summary.threads, *threads);
             let read = |name| std::fs::read_to_string(dir.path().join(name)).unwrap();
             (read("best.json"), read("generations.csv"))
@@ -280,7 +280,7 @@ fn same_seed_same_best(algorithm: &[&str]) {
     ]);
     let e = experiment(&overrides);
     let dir = tempfile::tempdir().unwrap();
-    run(&e, dir.path(), &mut ()).unwrap();
+    Run::new(&e).run(dir.path()).unwrap();
     assert_ne!(
         std::fs::read_to_string(dir.path().join("best.json")).unwrap(),
         outputs[0].0,
@@ -292,7 +292,7 @@ fn same_seed_same_best(algorithm: &[&str]) {
 fn evolution_improves_on_the_first_generation() {
     let e = experiment(&["method.budget=150000", "run.threads=2"]);
     let dir = tempfile::tempdir().unwrap();
-    let summary = run(&e, dir.path(), &mut ()).unwrap();
+    let summary = Run::new(&e).run(dir.path()).unwrap();
     let generations =
         rone::run::GenerationRecord::read_csv(&dir.path().join("generations.csv")).unwrap();
     let first = generations[0].performance.unwrap();
@@ -316,7 +316,7 @@ fn post_evaluating_the_last_generation_chooses_among_its_candidates() {
     ]);
     let lambda = e.algorithm.candidates_per_generation() as u64;
     let dir = tempfile::tempdir().unwrap();
-    let summary = run(&e, dir.path(), &mut ()).unwrap();
+    let summary = Run::new(&e).run(dir.path()).unwrap();
     // Every generation costs λ·NEE; the last one's λ·NVE post-evaluations were held back.
     assert_eq!(
         summary.evaluations,
@@ -411,8 +411,7 @@ impl rone::run::Observer for StopAt<'_> {
 
 #[test]
 fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
-    use rone::run::{Control, RunError, run_with};
-    use rone::run_folder::RunFolder;
+    use rone::run::RunError;
     use std::sync::atomic::AtomicBool;
     let files = |dir: &std::path::Path| -> Vec<String> {
         ["best.json", "generations.csv", "summary.json"]
@@ -454,9 +453,8 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
         }
         all.extend(settings);
         let e = experiment(&all);
-        let problem = e.file.problem.build();
         let reference = tempfile::tempdir().unwrap();
-        run(&e, reference.path(), &mut ()).unwrap();
+        Run::new(&e).run(reference.path()).unwrap();
         let generations = std::fs::read_to_string(reference.path().join("generations.csv"))
             .unwrap()
             .lines()
@@ -469,29 +467,18 @@ fn runs_stopped_and_resumed_write_the_files_of_uninterrupted_runs() {
             .enumerate()
         {
             let flag = AtomicBool::new(false);
-            let control = Control {
-                resume: i > 0,
-                stop: Some(&flag),
-            };
-            let error = run_with(
-                &e,
-                problem.as_ref(),
-                &RunFolder::for_run(resumed.path(), i > 0).unwrap(),
-                &mut StopAt { flag: &flag, at },
-                control,
-            )
-            .unwrap_err();
+            let error = Run::new(&e)
+                .observer(&mut StopAt { flag: &flag, at })
+                .resume(i > 0)
+                .stop_when(&flag)
+                .run(resumed.path())
+                .unwrap_err();
             assert!(
                 matches!(error, RunError::Stopped { generations, .. } if generations == at),
                 "{settings:?}: {error}"
             );
         }
-        let control = Control {
-            resume: true,
-            stop: None,
-        };
-        let folder = RunFolder::open(resumed.path()).unwrap();
-        run_with(&e, problem.as_ref(), &folder, &mut (), control).unwrap();
+        Run::new(&e).resume(true).run(resumed.path()).unwrap();
         assert_eq!(
             files(reference.path()),
             files(resumed.path()),
@@ -519,7 +506,7 @@ fn restarts_keep_the_budget_exact_and_grow_the_population_within_one_run() {
         inner: DoublePole::new(&DoublePoleConfig::default()),
         calls: Mutex::new(Vec::new()),
     };
-    let summary = run_on(&e, &recorder, dir.path(), &mut ()).unwrap();
+    let summary = Run::new(&e).problem(&recorder).run(dir.path()).unwrap();
     let episodes = recorder.calls.into_inner().unwrap().len() as u64;
     assert_eq!(summary.evaluations, episodes);
     // Every run lasts 4 generations, then the population doubles.
@@ -604,7 +591,7 @@ fn short_runs_write_the_files_they_always_wrote() {
             .collect();
         let e = Experiment::load(DEFAULT_EXPERIMENT, "the default experiment", &overrides).unwrap();
         let dir = tempfile::tempdir().unwrap();
-        run(&e, dir.path(), &mut ()).unwrap();
+        Run::new(&e).run(dir.path()).unwrap();
         let read = |name: &str| std::fs::read_to_string(dir.path().join(name)).unwrap();
         let summary: String = read("summary.json")
             .lines()

@@ -188,7 +188,7 @@ fn a_tiny_evolution_improves_on_its_first_generation() {
     )
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let summary = rone::run::run(&experiment, dir.path(), &mut ()).unwrap();
+    let summary = rone::run::Run::new(&experiment).run(dir.path()).unwrap();
     let generations =
         rone::run::GenerationRecord::read_csv(&dir.path().join("generations.csv")).unwrap();
     let first = generations[0].performance.unwrap();
