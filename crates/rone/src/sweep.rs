@@ -753,19 +753,19 @@ impl Sweep {
             }
             report.runs += 1;
             let folder = out.join(&sweep_run.name);
-            match run_state(&folder, experiment)? {
-                RunState::Finished => report.skipped += 1,
-                RunState::Foreign(differences) if redo_foreign => {
+            match folder_state(&folder, experiment)? {
+                FolderState::Finished => report.skipped += 1,
+                FolderState::Foreign(differences) if redo_foreign => {
                     foreign.push((folder, differences));
                     runs.push(index);
                 }
-                RunState::Foreign(differences) => {
+                FolderState::Foreign(differences) => {
                     return Err(SweepError::Foreign {
                         folder,
                         differences,
                     });
                 }
-                RunState::New | RunState::Unfinished { .. } => runs.push(index),
+                FolderState::New | FolderState::Unfinished { .. } => runs.push(index),
             }
         }
         if !foreign.is_empty() {
@@ -794,7 +794,7 @@ impl Sweep {
 
 /// What a run's folder holds, for a sweep.
 #[derive(Clone, Debug, PartialEq)]
-enum RunState {
+enum FolderState {
     /// Nothing yet: no folder, or one without a `config.toml`.
     New,
     /// This run, unfinished; with a checkpoint, or to start again.
@@ -810,23 +810,23 @@ enum RunState {
 
 /// What the run folder `folder` of `experiment` holds (reading only): refused if it
 /// holds anything rone did not write, or a finished run whose files do not agree.
-fn run_state(folder: &Path, experiment: &Experiment) -> Result<RunState, SweepError> {
+fn folder_state(folder: &Path, experiment: &Experiment) -> Result<FolderState, SweepError> {
     if std::fs::symlink_metadata(folder).is_err() {
-        return Ok(RunState::New);
+        return Ok(FolderState::New);
     }
     run_folder_files(folder)?;
     let config = folder.join("config.toml");
     if std::fs::symlink_metadata(&config).is_err() {
-        return Ok(RunState::New);
+        return Ok(FolderState::New);
     }
     if let Some(differences) = differs(&config, experiment) {
-        return Ok(RunState::Foreign(differences));
+        return Ok(FolderState::Foreign(differences));
     }
     if is_finished(folder) {
         check_records(folder)?;
-        return Ok(RunState::Finished);
+        return Ok(FolderState::Finished);
     }
-    Ok(RunState::Unfinished {
+    Ok(FolderState::Unfinished {
         checkpoint: std::fs::symlink_metadata(Checkpoint::path(folder)).is_ok(),
     })
 }
@@ -952,20 +952,20 @@ pub fn run_in(
         Err(FolderError::Lock(LockError::Held { .. })) => return Ok(RunOutcome::Elsewhere),
         Err(e) => return Err(e.into()),
     };
-    let (outcome, resume) = match run_state(&path, experiment)? {
-        RunState::Finished => return Ok(RunOutcome::Finished),
-        RunState::Foreign(differences) => {
+    let (outcome, resume) = match folder_state(&path, experiment)? {
+        FolderState::Finished => return Ok(RunOutcome::Finished),
+        FolderState::Foreign(differences) => {
             return Err(SweepError::Foreign {
                 folder: path,
                 differences,
             });
         }
-        RunState::New => {
+        FolderState::New => {
             folder.clear()?;
             (RunOutcome::New, false)
         }
-        RunState::Unfinished { checkpoint: true } => (RunOutcome::Resumed, true),
-        RunState::Unfinished { checkpoint: false } => (RunOutcome::Redone, true),
+        FolderState::Unfinished { checkpoint: true } => (RunOutcome::Resumed, true),
+        FolderState::Unfinished { checkpoint: false } => (RunOutcome::Redone, true),
     };
     let mut run = Run::new(experiment).resume(resume);
     if let Some(stop) = stop {
