@@ -611,6 +611,72 @@ fn stale_temporaries(dir: &Path) -> Vec<String> {
 /// println!("best performance {}", summary.best_performance);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
+///
+/// A problem of one's own, evolved with the robust method: each episode draws a target
+/// from [−0.5, 0.5], which the controller sees and must answer. The experiment's
+/// `[problem]` is an external one (its sizes and the target's range); the [`Problem`]
+/// given to [`Run::problem`] plays the episodes.
+///
+/// ```
+/// use rone::config::Experiment;
+/// use rone::problems::{Candidate, EpisodeError, Problem};
+/// use rone::run::Run;
+/// use rone::variation::{Conditions, Parameter, VariationSpace};
+///
+/// struct Echo(VariationSpace);
+///
+/// impl Problem for Echo {
+///     fn variation_space(&self) -> &VariationSpace {
+///         &self.0
+///     }
+///     fn observation_size(&self) -> usize {
+///         1
+///     }
+///     fn action_size(&self) -> usize {
+///         1
+///     }
+///     fn score(
+///         &self,
+///         candidate: Candidate<'_>,
+///         conditions: &[Conditions],
+///         scores: &mut [f64],
+///     ) -> Result<(), EpisodeError> {
+///         let mut controller = candidate.controller();
+///         for (score, condition) in scores.iter_mut().zip(conditions) {
+///             let target = condition.values[0];
+///             controller.reset();
+///             *score = -(controller.step(&[target])[0] - target).abs();
+///         }
+///         Ok(())
+///     }
+/// }
+///
+/// let experiment = Experiment::load(
+///     r#"
+///     [problem]
+///     name = "external"
+///     environment = "echo"
+///     observations = 1
+///     actions = 1
+///     parameters = [{ name = "target", low = -0.5, high = 0.5 }]
+///     [controller]
+///     kind = "feed-forward"
+///     hidden = 2
+///     [method]
+///     nee = 5
+///     nve = 20
+///     budget = 20_000
+///     "#,
+///     "echo.toml",
+///     &[],
+/// )?;
+/// let target = Parameter { name: "target".into(), low: -0.5, high: 0.5 };
+/// let echo = Echo(VariationSpace { parameters: vec![target] });
+/// let out = tempfile::tempdir()?;
+/// let summary = Run::new(&experiment).problem(&echo).run(out.path())?;
+/// assert!(summary.best_performance > -0.05, "{}", summary.best_performance);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Run<'a> {
     experiment: &'a Experiment,
     problem: Option<&'a dyn Problem>,

@@ -130,14 +130,26 @@ fn start_of(c: &Conditions) -> State {
 fn check(
     pole: &DoublePole,
     max_steps: u32,
-    (encoding, genotype): (&Encoding, &Genotype),
+    controller: (&Encoding, &Genotype),
     starts: &[Conditions],
     block: usize,
     what: &str,
 ) -> Vec<Trace> {
-    // The scalar episodes (each run twice, see `scalar_trace`) in a share per core.
+    let want = scalar_traces(pole, max_steps, controller, starts);
+    check_against(&want, pole, controller, starts, block, what);
+    want
+}
+
+/// The scalar episodes of `genotype` from `starts` (each run twice, see
+/// `scalar_trace`), in a share per core.
+fn scalar_traces(
+    pole: &DoublePole,
+    max_steps: u32,
+    (encoding, genotype): (&Encoding, &Genotype),
+    starts: &[Conditions],
+) -> Vec<Trace> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let want: Vec<Trace> = std::thread::scope(|scope| {
+    std::thread::scope(|scope| {
         let shares: Vec<_> = starts
             .chunks(starts.len().div_ceil(cores).max(1))
             .map(|share| {
@@ -156,7 +168,19 @@ fn check(
             .into_iter()
             .flat_map(|share| share.join().expect("a scalar share"))
             .collect()
-    });
+    })
+}
+
+/// Checks the lockstep episodes of `genotype` on every backend, in blocks of `block`
+/// conditions, against `want`, the scalar traces from `starts`.
+fn check_against(
+    want: &[Trace],
+    pole: &DoublePole,
+    (encoding, genotype): (&Encoding, &Genotype),
+    starts: &[Conditions],
+    block: usize,
+    what: &str,
+) {
     for isa in Isa::available() {
         for (b, starts) in starts.chunks(block).enumerate() {
             let want = &want[b * block..][..starts.len()];
@@ -180,7 +204,6 @@ fn check(
             }
         }
     }
-    want
 }
 
 fn spec(kind: NetworkKind, inputs: usize) -> NetworkSpec {
@@ -344,7 +367,7 @@ fn default_controller() -> (DoublePole, u32, Encoding, Genotype) {
 }
 
 /// Blocks of every size around the lane counts, including the empty block, with one
-/// controller whose episodes end at very different steps.
+/// controller whose episodes end at very different steps, against one scalar pass.
 #[test]
 fn every_block_size_matches_the_scalar_episodes() {
     let (pole, max_steps, encoding, genotype) = default_controller();
@@ -353,18 +376,19 @@ fn every_block_size_matches_the_scalar_episodes() {
         encoding: &encoding,
         genotype: &genotype,
     };
+    let traces = scalar_traces(&pole, max_steps, (&encoding, &genotype), &starts);
+    let want: Vec<u64> = traces.iter().map(|t| t.score).collect();
     for block in (1..=18).chain([23, 31, 32, 33, 40, 47, 48, 49, 64, 100]) {
         let what = format!("blocks of {block}");
-        let want = check(
+        check_against(
+            &traces,
             &pole,
-            max_steps,
             (&encoding, &genotype),
             &starts,
             block,
             &what,
         );
         // And through the entry point the run loop uses, at the width it chooses.
-        let want: Vec<u64> = want.iter().map(|t| t.score).collect();
         for isa in Isa::available() {
             let mut scores = vec![f64::NAN; starts.len()];
             for (conditions, out) in starts.chunks(block).zip(scores.chunks_mut(block)) {
