@@ -621,7 +621,7 @@ fn stale_temporaries(dir: &Path) -> Vec<String> {
 /// use rone::config::Experiment;
 /// use rone::problems::{Candidate, EpisodeError, Problem};
 /// use rone::run::Run;
-/// use rone::variation::{Conditions, Parameter, VariationSpace};
+/// use rone::variation::{Conditions, VariationSpace};
 ///
 /// struct Echo(VariationSpace);
 ///
@@ -670,8 +670,8 @@ fn stale_temporaries(dir: &Path) -> Vec<String> {
 ///     "echo.toml",
 ///     &[],
 /// )?;
-/// let target = Parameter { name: "target".into(), low: -0.5, high: 0.5 };
-/// let echo = Echo(VariationSpace { parameters: vec![target] });
+/// // The target's range as the experiment gives it.
+/// let echo = Echo(experiment.file.problem.build().variation_space().clone());
 /// let out = tempfile::tempdir()?;
 /// let summary = Run::new(&experiment).problem(&echo).run(out.path())?;
 /// assert!(summary.best_performance > -0.05, "{}", summary.best_performance);
@@ -710,7 +710,7 @@ impl<'a> Run<'a> {
     }
 
     /// Runs the episodes on `threads` threads of this process in place of the
-    /// experiment's `run.threads`.
+    /// experiment's `run.threads` (unless [`Run::episodes`] gives them to another).
     pub fn threads(mut self, threads: usize) -> Self {
         self.threads = Some(threads);
         self
@@ -825,8 +825,6 @@ struct RunContext<'a> {
     fingerprint: String,
     /// When this process took the run up.
     started: Instant,
-    /// Whether every generation's best is post-evaluated (else only the last generation).
-    every_generation: bool,
 }
 
 impl<'a> RunContext<'a> {
@@ -853,8 +851,13 @@ impl<'a> RunContext<'a> {
             schedule,
             fingerprint: fingerprint(experiment),
             started,
-            every_generation: experiment.post_evaluation == PostEvaluation::Best,
         }
+    }
+
+    /// Whether every generation's best is post-evaluated (else only the last
+    /// generation's candidates are, at the end).
+    fn every_generation(&self) -> bool {
+        self.experiment.post_evaluation == PostEvaluation::Best
     }
 
     /// Scores `candidates` on `conditions`.
@@ -1039,7 +1042,7 @@ impl RunState {
                 has_best: self.best.is_some(),
             });
         }
-        let post_cost = if context.every_generation {
+        let post_cost = if context.every_generation() {
             experiment.nve
         } else {
             0
@@ -1047,7 +1050,7 @@ impl RunState {
         let cost = (candidates.len() * experiment.nee + post_cost) as u64;
         // Post-evaluating the last generation's candidates at the end needs room for
         // this generation's (their number may change with restarts).
-        let reserve = if context.every_generation {
+        let reserve = if context.every_generation() {
             0
         } else {
             (candidates.len() * experiment.nve) as u64
@@ -1068,7 +1071,7 @@ impl RunState {
         let champion = ranking(&fitness)[0];
         self.search
             .tell(&fitness[..told], &mut stream(seed, "tell", generation));
-        let performance = if context.every_generation {
+        let performance = if context.every_generation() {
             let champions = &candidates[champion..=champion];
             let post = match context.evaluate(champions, &context.post_matrix) {
                 Ok(post) => post,
@@ -1099,7 +1102,7 @@ impl RunState {
         };
         self.records.append(&record.csv_row())?;
         observer.generation(&record, &self.budget);
-        if !context.every_generation {
+        if !context.every_generation() {
             self.last_generation = Some(LastGeneration {
                 generation,
                 candidates,
