@@ -106,7 +106,7 @@ fn interrupted(error: &anyhow::Error) -> bool {
 
 /// Whether `error` means a rank is gone or cannot be trusted to end when told.
 fn lost_a_rank(error: &anyhow::Error) -> bool {
-    let broken = |e: &MpiError| matches!(e, MpiError::Silent { .. } | MpiError::Protocol(_));
+    let broken = |e: &MpiError| matches!(e, MpiError::Silent { .. } | MpiError::Protocol { .. });
     interrupted(error)
         || error.downcast_ref().is_some_and(broken)
         || matches!(error.downcast_ref(), Some(SweepRanksError::Mpi(e)) if broken(e))

@@ -5,6 +5,7 @@
 
 use super::Cli;
 use clap::Parser;
+use rone::config::Algorithm;
 use std::path::{Path, PathBuf};
 
 /// The README and every chapter of the guide.
@@ -272,4 +273,67 @@ fn the_checks_find_broken_links_and_bad_commands() {
         ["a", "b c", "d e", "#x", "&"]
     );
     assert_eq!(shell_words("rone run > log 2>&1"), ["rone", "run"]);
+}
+
+/// The guide's chapter of every algorithm's keys (docs/keys.md), generated from their
+/// declarations (`key_group!` in each algorithm's module).
+fn key_tables() -> String {
+    let mut text = String::from(
+        "# The keys of every algorithm\n\n\
+         Every key of the `[algorithm]` section, with what it allows, its meaning and its\n\
+         default, for each value of `name`. This page is generated from the declarations\n\
+         in each algorithm's module (`key_group!` in `crates/rone/src/optim/` and\n\
+         `crates/rone/src/neat/`), and a test fails when it is out of date; regenerate it\n\
+         with `RONE_WRITE_DOCS=1 cargo test -p rone-cli --bin rone docs`. A run's\n\
+         `config.toml` records the values it used; [algorithms.md](algorithms.md) describes\n\
+         each algorithm and its reference.\n",
+    );
+    let cell = |s: &str| s.replace('|', "\\|");
+    for &name in Algorithm::NAMES {
+        let summary = Algorithm::summary(name).expect("a listed name");
+        text += &format!(
+            "\n## `{name}`\n\n{summary}.\n\n| key | allowed | meaning and default |\n|---|---|---|\n"
+        );
+        for key in Algorithm::key_docs(name).expect("a listed name") {
+            text += &format!(
+                "| `{}` | {} | {} |\n",
+                key.key,
+                cell(&key.allowed),
+                cell(&key.doc)
+            );
+        }
+    }
+    text
+}
+
+/// docs/keys.md is what the declarations say (with `RONE_WRITE_DOCS` set, it is written).
+#[test]
+fn the_table_of_keys_is_the_declarations() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/keys.md");
+    let generated = key_tables();
+    if std::env::var_os("RONE_WRITE_DOCS").is_some() {
+        std::fs::write(&path, &generated).unwrap();
+    }
+    let written = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        written == generated,
+        "docs/keys.md is out of date: regenerate it with \
+         `RONE_WRITE_DOCS=1 cargo test -p rone-cli --bin rone docs`"
+    );
+    for name in Algorithm::NAMES {
+        assert!(generated.contains(&format!("\n## `{name}`\n")), "{name}");
+    }
+}
+
+/// The guide's table of algorithms has a row for every algorithm of the list.
+#[test]
+fn the_guide_lists_every_algorithm() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/algorithms.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    for name in Algorithm::NAMES {
+        assert!(
+            text.contains(&format!("\n| `{name}` | ")),
+            "docs/algorithms.md has no row for `{name}`"
+        );
+    }
 }

@@ -2,13 +2,15 @@
 //! errors to messages and exit codes; everything else lives in the `rone` crate.
 
 use anyhow::Result;
+use clap::builder::PossibleValuesParser;
 use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use rone::classic::{Classic, Task};
-use rone::config::{AlgorithmConfig, ControllerConfig, Experiment};
+use rone::config::{Algorithm, AlgorithmConfig, ControllerConfig, Experiment};
 use rone::eval::threads_or_cores;
 use rone::functions::{Benchmark, Function};
 use rone::net::NetworkKind;
+use rone::problems::ProblemSection as _;
 use rone::problems::car_racing::{CarRacing, CarRacingConfig, CarSetup, Gears, Torcs};
 use rone::run::{GenerationRecord, Observer, Run, RunError, Start, prepare};
 use rone::run_folder::RunFolder;
@@ -234,8 +236,8 @@ struct SweepArgs {
 struct ClassicArgs {
     /// The task: dpv, dpnv or xor.
     task: Task,
-    /// The algorithm: xnes, snes, cmaes, sss, openai-es or neat.
-    #[arg(long, default_value = "neat")]
+    /// The algorithm (its `algorithm.name`).
+    #[arg(long, default_value = "neat", value_parser = algorithm_names(Algorithm::NAMES.iter().copied()))]
     algorithm: String,
     /// Independent runs; run r has the seed S + r.
     #[arg(long, default_value_t = 10)]
@@ -259,11 +261,18 @@ struct ClassicArgs {
     settings: Vec<String>,
 }
 
+/// The algorithms `names` as the values of `--algorithm`, with their summaries as help.
+fn algorithm_names(names: impl IntoIterator<Item = &'static str>) -> PossibleValuesParser {
+    PossibleValuesParser::new(names.into_iter().map(|name| {
+        clap::builder::PossibleValue::new(name).help(Algorithm::summary(name).unwrap_or_default())
+    }))
+}
+
 /// The arguments of `rone functions`.
 #[derive(clap::Args)]
 struct FunctionsArgs {
-    /// The algorithm: xnes, snes, cmaes, sss or openai-es.
-    #[arg(long, default_value = "cmaes")]
+    /// The algorithm (its `algorithm.name`).
+    #[arg(long, default_value = "cmaes", value_parser = algorithm_names(Algorithm::VECTOR_ALGORITHMS.iter().map(|&(name, _)| name)))]
     algorithm: String,
     /// The function: sphere, ellipsoid (condition 1e6), rosenbrock or rastrigin.
     #[arg(long, default_value = "sphere")]
@@ -408,7 +417,7 @@ fn stopped_or(result: Result<()>) -> Result<Option<u8>> {
     match result {
         Err(e)
             if matches!(e.downcast_ref(), Some(RunError::Stopped { .. }))
-                || matches!(e.downcast_ref(), Some(SweepError::Stopped(_))) =>
+                || matches!(e.downcast_ref(), Some(SweepError::Stopped { .. })) =>
         {
             say!("{e}");
             Ok(Some(STOPPED))

@@ -37,13 +37,23 @@ pub enum MpiError {
         seconds: u64,
     },
     /// A rank broke the protocol.
-    #[error("{0}")]
-    Protocol(String),
+    #[error("{what}")]
+    Protocol {
+        /// What it sent or did.
+        what: String,
+    },
+}
+
+impl MpiError {
+    /// The error of a rank that broke the protocol by `what`.
+    pub(crate) fn protocol(what: impl Into<String>) -> Self {
+        MpiError::Protocol { what: what.into() }
+    }
 }
 
 impl From<DecodeError> for MpiError {
     fn from(e: DecodeError) -> Self {
-        MpiError::Protocol(e.to_string())
+        MpiError::protocol(e.to_string())
     }
 }
 
@@ -110,7 +120,7 @@ pub(crate) fn enlist(
             Report::Refused { why } => return Err(MpiError::Refused { rank, why }),
             Report::Alive => {}
             other => {
-                return Err(MpiError::Protocol(format!(
+                return Err(MpiError::protocol(format!(
                     "rank {rank} answered {other:?} to being enlisted"
                 )));
             }
@@ -417,14 +427,14 @@ impl Episodes for Cluster<'_> {
                     traffic.received += bytes.len() as u64;
                     self.traffic.set(traffic);
                     let Some(peer) = rank.checked_sub(1).filter(|&p| p < self.peers.len()) else {
-                        break 'generation Err(EvaluationError::Lost(format!(
+                        break 'generation Err(EvaluationError::Lost { why: format!(
                             "a message from rank {rank}, which is not a rank of this job"
-                        )));
+                        ) });
                     };
                     heard[peer] = last_message;
                     let report = match decode(&bytes, rank) {
                         Ok(report) => report,
-                        Err(why) => break 'generation Err(EvaluationError::Lost(why.to_string())),
+                        Err(why) => break 'generation Err(EvaluationError::Lost { why: why.to_string() }),
                     };
                     match report {
                         Report::Scores {
@@ -435,26 +445,26 @@ impl Episodes for Cluster<'_> {
                             let fits =
                                 plan.block(block).is_some_and(|(_, _, len)| len == got.len());
                             if !fits || handout.owed[peer] == 0 {
-                                break 'generation Err(EvaluationError::Lost(format!(
+                                break 'generation Err(EvaluationError::Lost { why: format!(
                                     "rank {rank} sent {} scores for block {block}, which it was not owing",
                                     got.len()
-                                )));
+                                ) });
                             }
                             scores[plan.slots(block)].copy_from_slice(&got);
                             done += 1;
                             handout.owed[peer] -= 1;
                         }
                         Report::Failed { job: j, why, .. } if j == job => {
-                            break 'generation Err(EvaluationError::Episode(EpisodeError(
+                            break 'generation Err(EvaluationError::Episode(EpisodeError::new(
                                 format!("rank {rank}: {why}"),
                             )));
                         }
                         // Alive, or the last words of an earlier, abandoned matrix.
                         Report::Alive | Report::Scores { .. } | Report::Failed { .. } => {}
                         other => {
-                            break 'generation Err(EvaluationError::Lost(format!(
+                            break 'generation Err(EvaluationError::Lost { why: format!(
                                 "rank {rank} sent {other:?} in the middle of a generation"
-                            )));
+                            ) });
                         }
                     }
                 }
@@ -470,22 +480,18 @@ impl Episodes for Cluster<'_> {
                     Err(RecvTimeoutError::Disconnected) => std::thread::sleep(POLL),
                 }
                 if self.stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
-                    break Err(EvaluationError::Lost(
-                        "stopped by a signal in the middle of a generation (under mpirun, often \
+                    break Err(EvaluationError::Lost { why: "stopped by a signal in the middle of a generation (under mpirun, often \
                          because another rank ended: see mpirun's message)"
-                            .into(),
-                    ));
+                            .into(), });
                 }
                 if let Some(peer) = (0..self.peers.len())
                     .find(|&p| handout.owed[p] > 0 && heard[p].elapsed() > self.silence)
                 {
-                    break Err(EvaluationError::Lost(
-                        MpiError::Silent {
+                    break Err(EvaluationError::Lost { why: MpiError::Silent {
                             rank: self.peers[peer].rank,
                             seconds: self.silence.as_secs(),
                         }
-                        .to_string(),
-                    ));
+                        .to_string(), });
                 }
             };
             // Rank 0's threads end after the block each is on.
@@ -521,7 +527,7 @@ pub fn serve(transport: &dyn Transport, stop: Option<&AtomicBool>) -> Result<(),
         Order::Run { experiment } => serve_run(transport, &experiment),
         Order::Sweep { out, jobs } => serve_sweep(transport, &out, jobs, stop),
         Order::Quit => Ok(()),
-        other => Err(MpiError::Protocol(format!(
+        other => Err(MpiError::protocol(format!(
             "rank {rank} sent {other:?} before any work"
         ))),
     }
@@ -606,7 +612,7 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
                         block_size,
                     } => {
                         let Some(conditions) = matrices.receive(conditions) else {
-                            break 'serve Err(MpiError::Protocol(format!(
+                            break 'serve Err(MpiError::protocol(format!(
                                 "rank {rank} referred to conditions it never sent"
                             )));
                         };
@@ -620,13 +626,13 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
                     }
                     Order::Blocks { job, blocks } => {
                         let Some(current) = current.as_ref().filter(|c| c.job == job) else {
-                            break 'serve Err(MpiError::Protocol(format!(
+                            break 'serve Err(MpiError::protocol(format!(
                                 "rank {rank} handed out blocks of job {job}, which it never sent"
                             )));
                         };
                         for block in blocks {
                             if current.plan.block(block).is_none() {
-                                break 'serve Err(MpiError::Protocol(format!(
+                                break 'serve Err(MpiError::protocol(format!(
                                     "rank {rank} handed out block {block} of a job of {}",
                                     current.plan.blocks()
                                 )));
@@ -639,7 +645,7 @@ fn serve_run(transport: &dyn Transport, experiment: &str) -> Result<(), MpiError
                     }
                     Order::Quit => break 'serve Ok(()),
                     other => {
-                        break 'serve Err(MpiError::Protocol(format!(
+                        break 'serve Err(MpiError::protocol(format!(
                             "rank {rank} sent {other:?} in the middle of a run"
                         )));
                     }

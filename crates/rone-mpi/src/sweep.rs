@@ -130,7 +130,13 @@ pub fn sweep(
                             report.count(done);
                         }
                         if stopped {
-                            outcome.record(index, SweepError::Stopped(out.to_path_buf()).into());
+                            outcome.record(
+                                index,
+                                SweepError::Stopped {
+                                    folder: out.to_path_buf(),
+                                }
+                                .into(),
+                            );
                         } else if let Some(why) = error {
                             let name = sweep.runs[index.min(sweep.runs.len() - 1)].0.name.clone();
                             outcome.record(index, SweepRanksError::Run { rank, name, why });
@@ -139,7 +145,7 @@ pub fn sweep(
                     Ok(Report::Alive) => {}
                     Ok(other) => outcome.record(
                         usize::MAX,
-                        MpiError::Protocol(format!("rank {rank} sent {other:?} during a sweep"))
+                        MpiError::protocol(format!("rank {rank} sent {other:?} during a sweep"))
                             .into(),
                     ),
                     Err(why) => outcome.record(usize::MAX, MpiError::from(why).into()),
@@ -173,7 +179,10 @@ pub fn sweep(
         return Err(error);
     }
     if outcome.stopped || stopped() {
-        return Err(SweepError::Stopped(out.to_path_buf()).into());
+        return Err(SweepError::Stopped {
+            folder: out.to_path_buf(),
+        }
+        .into());
     }
     Ok(report)
 }
@@ -189,7 +198,7 @@ struct Outcome {
 impl Outcome {
     /// Notes that run `index` ended with `error`.
     fn record(&mut self, index: usize, error: SweepRanksError) {
-        if matches!(error, SweepRanksError::Sweep(SweepError::Stopped(_))) {
+        if matches!(error, SweepRanksError::Sweep(SweepError::Stopped { .. })) {
             self.stopped = true;
         } else if self.first_error.as_ref().is_none_or(|(i, _)| index < *i) {
             self.first_error = Some((index, error));
@@ -249,7 +258,7 @@ pub(crate) fn serve_sweep(
                     }
                     Ok(Order::Quit) => break 'serve Ok(()),
                     Ok(other) => {
-                        break 'serve Err(MpiError::Protocol(format!(
+                        break 'serve Err(MpiError::protocol(format!(
                             "rank {rank} sent {other:?} during a sweep"
                         )));
                     }
@@ -261,7 +270,7 @@ pub(crate) fn serve_sweep(
                     busy -= 1;
                     let report = Report::RunDone {
                         index,
-                        stopped: matches!(result, Err(SweepError::Stopped(_))),
+                        stopped: matches!(result, Err(SweepError::Stopped { .. })),
                         outcome: result.as_ref().ok().copied(),
                         error: result.err().map(|e| e.to_string()),
                     };

@@ -90,15 +90,17 @@ impl Episodes for PoolEpisodes<'_> {
             Ok(scores) if scores.len() == population.len() * conditions.len() => {
                 Ok(Returns::from_scores(conditions.len(), scores))
             }
-            Ok(scores) => Err(EvaluationError::Lost(format!(
-                "the worker pool returned {} scores for {} episodes",
-                scores.len(),
-                population.len() * conditions.len()
-            ))),
+            Ok(scores) => Err(EvaluationError::Lost {
+                why: format!(
+                    "the worker pool returned {} scores for {} episodes",
+                    scores.len(),
+                    population.len() * conditions.len()
+                ),
+            }),
             Err(error) => {
                 let why = error.to_string();
                 keep(self.stopping, error);
-                Err(EvaluationError::Lost(why))
+                Err(EvaluationError::Lost { why })
             }
         }
     }
@@ -198,7 +200,7 @@ fn resume_folder(out: &Path, experiment: &Experiment) -> PyResult<Found> {
 /// A run folder's error as the Python exception it is.
 fn folder_error(error: FolderError, out: &Path) -> PyErr {
     match error {
-        FolderError::Exists(_) => PyValueError::new_err(format!(
+        FolderError::Exists { .. } => PyValueError::new_err(format!(
             "{}: the run folder already exists (choose another out, resume=True to \
              continue it, or force=True to replace it)",
             out.display()

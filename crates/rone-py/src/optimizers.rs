@@ -1,5 +1,6 @@
-//! The ask/tell optimizers: `rone.XNES`, `rone.SNES`, `rone.CMAES`, `rone.SSS` and
-//! `rone.OpenAIES`, each a subclass of `rone.Optimizer`, which drives the library's
+//! The ask/tell optimizers, one class for each algorithm of rone's list
+//! ([`rone::with_algorithms`]: `rone.XNES`, `rone.SNES`, `rone.CMAES`, `rone.SSS`,
+//! `rone.OpenAIES`, `rone.PGPE`), each a subclass of `rone.Optimizer`, which drives the library's
 //! search exactly as `rone functions` does: generation g asks with the stream
 //! `("ask", g)` of the seed, and a start drawn by the algorithm comes from `("init", 0)`.
 //!
@@ -14,6 +15,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 use rone::config::AlgorithmConfig;
+use rone::optim::AlgorithmEntry;
 use rone::search::{AnySearch, Genotype, Search};
 use rone::seed::stream;
 
@@ -218,12 +220,14 @@ impl Optimizer {
         self.search.centre().map(|c| PyArray1::from_slice(py, c))
     }
 
-    /// The step size: σ (sNES: the array of σ_i); for SSS the mean mutation size.
+    /// The step size: σ (the array of σ_i for a separable search, sNES and PGPE); for
+    /// SSS the mean mutation size.
     #[getter]
     fn sigma<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        Ok(match &self.search {
-            AnySearch::Snes(snes) => PyArray1::from_slice(py, &snes.sigma).into_any(),
-            search => search
+        Ok(match self.search.optimizer().and_then(|o| o.step_sizes()) {
+            Some(sigma) => PyArray1::from_slice(py, sigma).into_any(),
+            None => self
+                .search
                 .step_size()
                 .unwrap_or(f64::NAN)
                 .into_pyobject(py)?
@@ -298,9 +302,9 @@ impl Optimizer {
     }
 
     fn __repr__(&self) -> String {
-        let sigma = match &self.search {
-            AnySearch::Snes(_) => String::new(),
-            search => format!(", sigma={:.6}", search.step_size().unwrap_or(f64::NAN)),
+        let sigma = match self.search.optimizer().and_then(|o| o.step_sizes()) {
+            Some(_) => String::new(),
+            None => format!(", sigma={:.6}", self.search.step_size().unwrap_or(f64::NAN)),
         };
         format!(
             "rone.{}(dim={}, seed={}, generation={}{sigma})",
@@ -309,68 +313,56 @@ impl Optimizer {
     }
 }
 
-/// Declares the Python class `$class`, the optimizer `$name` of the experiment file.
-macro_rules! optimizer_class {
-    ($rust:ident, $class:literal, $name:literal, $doc:literal) => {
-        #[doc = $doc]
-        #[pyclass(extends = Optimizer, module = "rone", name = $class)]
-        pub struct $rust;
+/// Declares a Python class for each algorithm of rone's list
+/// ([`rone::with_algorithms`]), and [`register`], which adds them to the module.
+macro_rules! optimizer_classes {
+    ($($variant:ident : $ty:ty, $python:literal $(+ $extra:ident($extra_ty:ty))?;)*) => {
+        $(
+            #[doc = concat!(
+                "`rone.", $python, "(dim, seed=0, x0=None, **keys)`: the keys are those of ",
+                "`[algorithm]` with this algorithm's name (`", $python, ".algorithm`); ",
+                "`", $python, ".summary` says what it is and cites it."
+            )]
+            #[pyclass(extends = Optimizer, module = "rone", name = $python)]
+            pub struct $variant;
 
-        #[pymethods]
-        impl $rust {
-            #[new]
-            #[pyo3(signature = (dim, seed = 0, x0 = None, **keys))]
-            fn new(
-                dim: usize,
-                seed: u64,
-                x0: Option<&Bound<'_, PyAny>>,
-                keys: Option<&Bound<'_, PyDict>>,
-            ) -> PyResult<PyClassInitializer<Self>> {
-                let base = Optimizer::build($class, $name, dim, seed, x0, keys)?;
-                Ok(PyClassInitializer::from(base).add_subclass($rust))
+            #[pymethods]
+            impl $variant {
+                #[new]
+                #[pyo3(signature = (dim, seed = 0, x0 = None, **keys))]
+                fn new(
+                    dim: usize,
+                    seed: u64,
+                    x0: Option<&Bound<'_, PyAny>>,
+                    keys: Option<&Bound<'_, PyDict>>,
+                ) -> PyResult<PyClassInitializer<Self>> {
+                    let name = <$ty as AlgorithmEntry>::NAME;
+                    let base = Optimizer::build($python, name, dim, seed, x0, keys)?;
+                    Ok(PyClassInitializer::from(base).add_subclass($variant))
+                }
+
+                /// The algorithm's name in the experiment file (`algorithm.name`).
+                #[classattr]
+                fn algorithm() -> &'static str {
+                    <$ty as AlgorithmEntry>::NAME
+                }
+
+                /// What the algorithm is, and its reference.
+                #[classattr]
+                fn summary() -> &'static str {
+                    <$ty as AlgorithmEntry>::SUMMARY
+                }
             }
+        )*
+
+        /// Adds the classes to the module, and `OPTIMIZERS`, their names in order.
+        pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+            m.add_class::<Optimizer>()?;
+            $(m.add_class::<$variant>()?;)*
+            m.add("OPTIMIZERS", ($($python,)*))?;
+            Ok(())
         }
     };
 }
 
-optimizer_class!(
-    PyXnes,
-    "XNES",
-    "xnes",
-    "xNES (Glasmachers et al. 2010): `XNES(dim, seed=0, x0=None, **keys)`, the keys of `[algorithm]` with `name = \"xnes\"`."
-);
-optimizer_class!(
-    PySnes,
-    "SNES",
-    "snes",
-    "sNES (Schaul et al. 2011): `SNES(dim, seed=0, x0=None, **keys)`, the keys of `[algorithm]` with `name = \"snes\"`."
-);
-optimizer_class!(
-    PyCmaes,
-    "CMAES",
-    "cmaes",
-    "CMA-ES (Hansen's tutorial, 2016): `CMAES(dim, seed=0, x0=None, **keys)`, the keys of `[algorithm]` with `name = \"cmaes\"`."
-);
-optimizer_class!(
-    PySss,
-    "SSS",
-    "sss",
-    "The stochastic steady state (μ+μ) strategy (Pagliuca & Nolfi 2019): `SSS(dim, seed=0, x0=None, **keys)`, the keys of `[algorithm]` with `name = \"sss\"`; x0 starts every parent."
-);
-optimizer_class!(
-    PyOpenAiEs,
-    "OpenAIES",
-    "openai-es",
-    "OpenAI-ES (Salimans et al. 2017): `OpenAIES(dim, seed=0, x0=None, **keys)`, the keys of `[algorithm]` with `name = \"openai-es\"`."
-);
-
-/// Adds the classes to the module.
-pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_class::<Optimizer>()?;
-    m.add_class::<PyXnes>()?;
-    m.add_class::<PySnes>()?;
-    m.add_class::<PyCmaes>()?;
-    m.add_class::<PySss>()?;
-    m.add_class::<PyOpenAiEs>()?;
-    Ok(())
-}
+rone::with_algorithms!(optimizer_classes);

@@ -9,13 +9,7 @@ import pytest
 
 import rone
 
-CLASSES = {
-    "xnes": rone.XNES,
-    "snes": rone.SNES,
-    "cmaes": rone.CMAES,
-    "sss": rone.SSS,
-    "openai-es": rone.OpenAIES,
-}
+CLASSES = {getattr(rone, name).algorithm: getattr(rone, name) for name in rone.OPTIMIZERS}
 
 
 def sphere(x):
@@ -71,7 +65,31 @@ CASES = [
     ("sss", "rosenbrock", 4, None, {"perturbation": "gaussian"}, 6_000),
     ("openai-es", "sphere", 5, 1.0, {"evaluate_centre": True}, 6_000),
     ("openai-es", "rosenbrock", 4, None, {}, 6_000),
+    ("pgpe", "sphere", 5, 1.0, {"evaluate_centre": True}, 6_000),
+    ("pgpe", "rosenbrock", 4, None, {}, 6_000),
 ]
+
+
+def test_the_classes_stubs_and_exports_follow_the_list_of_algorithms():
+    """Every algorithm of rone's list (and no other) has its class, exported, stubbed,
+    with the name and summary of the list; the cases above cover each."""
+    import ast
+    import pathlib
+
+    stubs = ast.parse((pathlib.Path(rone.__file__).parent / "_rone.pyi").read_text())
+    stubbed = {
+        node.name
+        for node in stubs.body
+        if isinstance(node, ast.ClassDef)
+        and any(getattr(base, "id", None) == "Optimizer" for base in node.bases)
+    }
+    assert stubbed == set(rone.OPTIMIZERS)
+    assert set(rone.OPTIMIZERS) <= set(rone.__all__)
+    for name in rone.OPTIMIZERS:
+        cls = getattr(rone, name)
+        assert issubclass(cls, rone.Optimizer) and cls.__name__ == name
+        assert cls.algorithm and cls.summary
+    assert {case[0] for case in CASES} == set(CLASSES)
 
 
 @pytest.mark.parametrize("algorithm,function,dim,x0,keys,max_evaluations", CASES)

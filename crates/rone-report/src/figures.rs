@@ -29,11 +29,17 @@ pub(crate) const FAMILY: &str = "DejaVu Sans";
 #[non_exhaustive]
 pub enum FigureError {
     /// Drawing failed.
-    #[error("cannot draw the figure: {0}")]
-    Draw(String),
+    #[error("cannot draw the figure: {why}")]
+    Draw {
+        /// What the drawing library or the figure's data said.
+        why: String,
+    },
     /// A group has no values to draw.
-    #[error("group {0:?} has no values")]
-    Empty(String),
+    #[error("group {group:?} has no values")]
+    Empty {
+        /// The group's name.
+        group: String,
+    },
     /// The figure's file could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -114,7 +120,7 @@ pub fn write_figure(dir: &Path, name: &str, svg: &str) -> Result<(PathBuf, PathB
 }
 
 pub(crate) fn draw_error<E: std::fmt::Display>(e: E) -> FigureError {
-    FigureError::Draw(e.to_string())
+    FigureError::Draw { why: e.to_string() }
 }
 
 /// `low..high` widened by 8% on each side (at least 10⁻³), so no mark sits on an edge.
@@ -258,9 +264,9 @@ pub fn box_plot(
         .iter()
         .flat_map(|(c, b)| b.iter().map(move |b| (c, b)));
     if let Some((category, (series, _))) = boxes.clone().find(|(_, (_, v))| v.is_empty()) {
-        return Err(FigureError::Empty(
-            format!("{category} {series}").trim().to_string(),
-        ));
+        return Err(FigureError::Empty {
+            group: format!("{category} {series}").trim().to_string(),
+        });
     }
     // The named series in order of appearance: their colours and legend.
     let mut series: Vec<&str> = Vec::new();
@@ -358,7 +364,9 @@ pub fn band_plot(
     (width, height): (u32, u32),
 ) -> Result<String, FigureError> {
     if let Some((label, _)) = curves.iter().find(|(_, p)| p.is_empty()) {
-        return Err(FigureError::Empty(label.clone()));
+        return Err(FigureError::Empty {
+            group: label.clone(),
+        });
     }
     let points = curves.iter().flat_map(|(_, p)| p.iter());
     let (x1, y0, y1) = points.fold(
@@ -406,9 +414,9 @@ pub fn grouped_bars(
     (width, height): (u32, u32),
 ) -> Result<String, FigureError> {
     if let Some((label, _)) = series.iter().find(|(_, v)| v.len() != bins.len()) {
-        return Err(FigureError::Draw(format!(
-            "series {label:?} does not have one value per bin"
-        )));
+        return Err(FigureError::Draw {
+            why: format!("series {label:?} does not have one value per bin"),
+        });
     }
     let top = series
         .iter()
@@ -463,8 +471,10 @@ pub fn png(svg: &str) -> Result<Vec<u8>, FigureError> {
     };
     let tree = usvg::Tree::from_str(svg, &options).map_err(draw_error)?;
     let size = tree.size().to_int_size();
-    let mut pixmap = tiny_skia::Pixmap::new(size.width(), size.height())
-        .ok_or_else(|| FigureError::Draw("an empty figure".into()))?;
+    let mut pixmap =
+        tiny_skia::Pixmap::new(size.width(), size.height()).ok_or_else(|| FigureError::Draw {
+            why: "an empty figure".into(),
+        })?;
     resvg::render(
         &tree,
         tiny_skia::Transform::identity(),

@@ -3,16 +3,13 @@
 //! robots with their heading, LEDs, energy and load; for the double pole, the cart and
 //! both poles; with play, pause, speed and a time slider, and the score over time.
 //!
-//! The page's data is the JSON of a problem's replay (`SwarmForaging::replay`,
-//! `DoublePole::replay`), embedded in the page. While it plays, the page's `<body>`
+//! The page's data is the JSON of a problem's replay ([`rone::problems::Problem::replay`]),
+//! embedded in the page. While it plays, the page's `<body>`
 //! carries the shown frame in `data-frame` and its title says "rone replay, frame N"
 //! (or "error: …" if its script fails), for tests in a headless browser.
 
-use rone::config::ProblemConfig;
 use rone::controller::{ControllerError, ControllerFile};
 use rone::files::{FileKind, WriteError, same_file, write_atomically};
-use rone::problems::double_pole::DoublePole;
-use rone::problems::swarm::SwarmForaging;
 use std::path::{Path, PathBuf};
 
 /// The page, with `__REPLAY__` where the data goes.
@@ -42,27 +39,35 @@ pub enum ReplayError {
     /// The controller file could not be used.
     #[error(transparent)]
     Controller(#[from] ControllerError),
-    /// The controller races cars, which TORCS draws (`rone torcs trace`).
-    #[error("{}: for car racing, rone torcs trace draws a lap", .0.display())]
-    CarRacing(PathBuf),
-    /// The controller's environment is outside rone (`rone.evolve`'s).
-    #[error("{}: its environment is outside rone (problem.name = \"external\"); replay it where it runs, in Python", .0.display())]
-    External(PathBuf),
+    /// The controller's problem has no replay (car racing, which `rone torcs trace`
+    /// draws; an environment outside rone).
+    #[error("{}: {reason}", path.display())]
+    Unavailable {
+        /// The controller file.
+        path: PathBuf,
+        /// Why, and where its episodes can be seen instead.
+        reason: &'static str,
+    },
     /// The page would be written over the controller it replays.
-    #[error("{}: is the controller file being replayed; give --out another name", .0.display())]
-    OwnInput(PathBuf),
+    #[error("{}: is the controller file being replayed; give --out another name", out.display())]
+    OwnInput {
+        /// The page's path.
+        out: PathBuf,
+    },
     /// The page could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
 }
 
-/// Writes to `out` the page of one episode of the controller at `path` (of the swarm or
-/// the double pole): the first of the conditions `rone eval --seed seed` uses. Returns
-/// the number of frames. `out` may replace only a replay page rone wrote (never the
-/// controller, a link, or another file).
+/// Writes to `out` the page of one episode of the controller at `path` (of a problem
+/// with a replay: the swarm, the double pole): the first of the conditions `rone eval
+/// --seed seed` uses. Returns the number of frames. `out` may replace only a replay page
+/// rone wrote (never the controller, a link, or another file).
 pub fn write_page(path: &Path, seed: u64, out: &Path) -> Result<usize, ReplayError> {
     if same_file(path, out) {
-        return Err(ReplayError::OwnInput(out.to_path_buf()));
+        return Err(ReplayError::OwnInput {
+            out: out.to_path_buf(),
+        });
     }
     rone::files::check_writable(out, &PAGE_KIND)?;
     let (file, config) = ControllerFile::read(path)?;
@@ -71,12 +76,12 @@ pub fn write_page(path: &Path, seed: u64, out: &Path) -> Result<usize, ReplayErr
     let problem = config.build();
     let condition = problem.variation_space().eval_conditions(seed, 1).remove(0);
     let make = || encoding.controller(&genotype);
-    let replay = match &config {
-        ProblemConfig::SwarmForaging(c) => SwarmForaging::new(c).replay(&make, &condition),
-        ProblemConfig::DoublePole(c) => DoublePole::new(c).replay(make().as_mut(), &condition),
-        ProblemConfig::CarRacing(_) => return Err(ReplayError::CarRacing(path.to_path_buf())),
-        ProblemConfig::External(_) => return Err(ReplayError::External(path.to_path_buf())),
-    };
+    let replay = problem
+        .replay(&make, &condition)
+        .map_err(|no| ReplayError::Unavailable {
+            path: path.to_path_buf(),
+            reason: no.reason,
+        })?;
     let title = format!(
         "{} — {} (seed {seed}): score {}",
         path.display(),

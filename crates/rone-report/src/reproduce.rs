@@ -569,8 +569,11 @@ pub struct Reproduced {
 #[non_exhaustive]
 pub enum ReproduceError {
     /// An option is outside what is allowed.
-    #[error("{0}")]
-    Invalid(String),
+    #[error("{why}")]
+    Invalid {
+        /// What was wrong with the option.
+        why: String,
+    },
     /// A folder could not be made.
     #[error("{}: cannot make the folder: {source}", path.display())]
     Folder {
@@ -585,9 +588,12 @@ pub enum ReproduceError {
     /// The folder holds a file of the name the study writes, with other contents.
     #[error(
         "{}: exists and is not the study's base experiment; choose another --out",
-        .0.display()
+        path.display()
     )]
-    NotOurs(PathBuf),
+    NotOurs {
+        /// The file.
+        path: PathBuf,
+    },
     /// The sweep failed or was stopped.
     #[error(transparent)]
     Sweep(#[from] SweepError),
@@ -657,23 +663,25 @@ pub fn reproduce(
 ) -> Result<Reproduced, ReproduceError> {
     let (study, scale, jobs) = (options.study, options.scale, options.jobs);
     if !(scale.is_finite() && scale > 0.0) {
-        return Err(ReproduceError::Invalid(
-            "--scale must be a positive number (1.0 = the paper's budget)".into(),
-        ));
+        return Err(ReproduceError::Invalid {
+            why: "--scale must be a positive number (1.0 = the paper's budget)".into(),
+        });
     }
     if study.budget() * scale > 1e15 {
-        return Err(ReproduceError::Invalid(format!(
-            "--scale {scale}: a budget of {:e} episodes a run; at most 10¹⁵ (the paper's \
+        return Err(ReproduceError::Invalid {
+            why: format!(
+                "--scale {scale}: a budget of {:e} episodes a run; at most 10¹⁵ (the paper's \
              is {:e})",
-            study.budget() * scale,
-            study.budget()
-        )));
+                study.budget() * scale,
+                study.budget()
+            ),
+        });
     }
     let replications = options.replications.unwrap_or(study.replications());
     if replications < 1 {
-        return Err(ReproduceError::Invalid(
-            "--replications must be at least 1".into(),
-        ));
+        return Err(ReproduceError::Invalid {
+            why: "--replications must be at least 1".into(),
+        });
     }
     let out = options.out.clone().unwrap_or_else(|| {
         PathBuf::from("studies").join(format!(
@@ -682,8 +690,9 @@ pub fn reproduce(
             options.network.folder_suffix()
         ))
     });
-    let jobs =
-        threads_or_cores(jobs).map_err(|e| ReproduceError::Invalid(format!("--jobs: {e}")))?;
+    let jobs = threads_or_cores(jobs).map_err(|e| ReproduceError::Invalid {
+        why: format!("--jobs: {e}"),
+    })?;
     let text = study.sweep(scale, replications, options.network);
     let sweep_path = out.join("sweep.toml");
     let study_path = out.join("study.json");
@@ -698,7 +707,9 @@ pub fn reproduce(
         // A file of that name that rone did not write (it would hold the same text) is
         // never overwritten.
         match read_text(path, "an experiment file", CONFIG_LIMIT) {
-            Ok(existing) if existing != *base => return Err(ReproduceError::NotOurs(path.clone())),
+            Ok(existing) if existing != *base => {
+                return Err(ReproduceError::NotOurs { path: path.clone() });
+            }
             Ok(_) => {}
             Err(_) => check_writable(path, &BASE_KIND)?,
         }
@@ -768,8 +779,8 @@ pub fn table3(dir: &Path, threads: usize) -> Result<Table3, ReproduceError> {
         let text = read_text(&summary, "a summary", RESULT_LIMIT).ok()?;
         serde_json::from_str::<serde_json::Value>(&text).ok()?["best_performance"].as_f64()
     };
-    let evaluator = Evaluator::new(threads).map_err(|e| {
-        ReproduceError::Invalid(format!("cannot start the evaluation threads: {e}"))
+    let evaluator = Evaluator::new(threads).map_err(|e| ReproduceError::Invalid {
+        why: format!("cannot start the evaluation threads: {e}"),
     })?;
     let mut rows = Vec::new();
     // Inferno races the episodes the controllers raced.
@@ -880,7 +891,7 @@ mod tests {
                 let units = e.encoding.network().map(|spec| spec.activation);
                 match &e.algorithm {
                     Algorithm::Cmaes { .. } => assert_eq!(units, Some(Activation::Logistic)),
-                    Algorithm::Sss { params } => {
+                    Algorithm::Sss(params) => {
                         assert_eq!(units, Some(Activation::Tanh));
                         assert_eq!(params.weight_range, 1.0);
                     }
@@ -899,7 +910,7 @@ mod tests {
                 if let Some(spec) = e.encoding.network() {
                     assert_eq!(spec.activation, activation);
                 }
-                if let Algorithm::Sss { params } = &e.algorithm {
+                if let Algorithm::Sss(params) = &e.algorithm {
                     assert_eq!(params.weight_range, 8.0);
                 }
             }

@@ -73,11 +73,17 @@ pub struct Comparison {
 #[non_exhaustive]
 pub enum StatsError {
     /// A group has no values.
-    #[error("group {0:?} has no values")]
-    Empty(String),
+    #[error("group {group:?} has no values")]
+    Empty {
+        /// The group's name.
+        group: String,
+    },
     /// A group has a NaN.
-    #[error("group {0:?} has a value that is not a number")]
-    NotANumber(String),
+    #[error("group {group:?} has a value that is not a number")]
+    NotANumber {
+        /// The group's name.
+        group: String,
+    },
 }
 
 /// Two-sided U and p of `a` against `b` (see the module docs for the method).
@@ -144,10 +150,14 @@ pub fn pairwise(
 ) -> Result<Vec<Comparison>, StatsError> {
     for (name, values) in groups {
         if values.is_empty() {
-            return Err(StatsError::Empty(name.clone()));
+            return Err(StatsError::Empty {
+                group: name.clone(),
+            });
         }
         if values.iter().any(|v| v.is_nan()) {
-            return Err(StatsError::NotANumber(name.clone()));
+            return Err(StatsError::NotANumber {
+                group: name.clone(),
+            });
         }
     }
     let pairs: Vec<(usize, usize)> = (0..groups.len())
@@ -255,11 +265,11 @@ mod tests {
                 |_, _| true,
                 0.05
             ),
-            Err(StatsError::Empty("x".into()))
+            Err(StatsError::Empty { group: "x".into() })
         );
         assert_eq!(
             pairwise(&[("x".into(), vec![f64::NAN])], |_, _| true, 0.05),
-            Err(StatsError::NotANumber("x".into()))
+            Err(StatsError::NotANumber { group: "x".into() })
         );
     }
 

@@ -308,8 +308,11 @@ pub enum LapError {
     #[error(transparent)]
     Controller(#[from] ControllerError),
     /// The controller is not a car-racing one.
-    #[error("{}: not a car-racing controller", .0.display())]
-    NotCarRacing(PathBuf),
+    #[error("{}: not a car-racing controller", path.display())]
+    NotCarRacing {
+        /// The controller file.
+        path: PathBuf,
+    },
     /// The episode could not be run.
     #[error(transparent)]
     Episode(#[from] EpisodeError),
@@ -345,7 +348,9 @@ pub fn trace_lap(driver: LapDriver<'_>, start: f64, out: Option<&Path>) -> Resul
         LapDriver::Controller(path) => {
             let (file, config) = ControllerFile::read(path)?;
             let ProblemConfig::CarRacing(config) = config else {
-                return Err(LapError::NotCarRacing(path.to_path_buf()));
+                return Err(LapError::NotCarRacing {
+                    path: path.to_path_buf(),
+                });
             };
             let problem = CarRacing::new(&config);
             let spec = problem.spec(Driver::Controller, Some(file.body), start);

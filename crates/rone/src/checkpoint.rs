@@ -103,8 +103,11 @@ pub enum CheckpointError {
     #[error(transparent)]
     Write(#[from] WriteError),
     /// The file is not a checkpoint.
-    #[error("{0}: not a rone checkpoint (it does not start with the line {FORMAT})")]
-    NotCheckpoint(PathBuf),
+    #[error("{path}: not a rone checkpoint (it does not start with the line {FORMAT})")]
+    NotCheckpoint {
+        /// The file.
+        path: PathBuf,
+    },
     /// The file is a checkpoint of another format version.
     #[error(
         "{path}: a checkpoint of format {found}, but this rone reads {FORMAT}; resume it with the rone that wrote it"
@@ -214,7 +217,9 @@ impl Checkpoint {
     /// a shorter file): where the payload starts, its length and its hash.
     fn header(bytes: &[u8], path: &Path) -> Result<(usize, u64, u64), CheckpointError> {
         let Some(newline) = bytes.iter().take(64).position(|&b| b == b'\n') else {
-            return Err(CheckpointError::NotCheckpoint(path.to_path_buf()));
+            return Err(CheckpointError::NotCheckpoint {
+                path: path.to_path_buf(),
+            });
         };
         let line = String::from_utf8_lossy(&bytes[..newline]);
         if line != FORMAT {
@@ -223,7 +228,9 @@ impl Checkpoint {
                     path: path.to_path_buf(),
                     found: line.into_owned(),
                 },
-                None => CheckpointError::NotCheckpoint(path.to_path_buf()),
+                None => CheckpointError::NotCheckpoint {
+                    path: path.to_path_buf(),
+                },
             });
         }
         let start = newline + 17;

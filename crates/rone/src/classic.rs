@@ -193,14 +193,14 @@ impl Classic {
     ) -> Result<Self, ConfigError> {
         let (inputs, outputs) = task.interface();
         let mut algorithm = algorithm.clone();
-        if let AlgorithmConfig::Neat(neat) = &mut algorithm {
-            neat.bias_input = neat.bias_input.or(Some(task.neat_bias()));
-            neat.recurrent = neat.recurrent.or(Some(task.neat_recurrent()));
+        if algorithm.is_neat() {
+            algorithm.set_default("bias_input", task.neat_bias());
+            algorithm.set_default("recurrent", task.neat_recurrent());
         }
         let network = controller.network(inputs, outputs, origin)?;
         let algorithm = algorithm.resolve(network.parameter_count(), origin)?;
         let encoding = match &algorithm {
-            Algorithm::Neat { params } => Encoding::Neat(NeatSpec {
+            Algorithm::Neat(params) => Encoding::Neat(NeatSpec {
                 inputs,
                 outputs,
                 bias_input: params.bias_input,

@@ -182,8 +182,8 @@ impl ControllerFile {
             serde_path_to_error::deserialize::<_, NetworkController>(&value).map_err(describe)?;
         }
         let file: ControllerFile = serde_path_to_error::deserialize(value).map_err(describe)?;
-        let problem: ProblemConfig = serde_path_to_error::deserialize(file.problem.clone())
-            .map_err(|e| format(describe_schema_error(e, "problem.")))?;
+        let problem =
+            ProblemConfig::deserialize(&file.problem).map_err(|e| format(e.to_string()))?;
         file.body.check().map_err(|e| format(e.to_string()))?;
         let built = problem.build();
         let encoding = file.body.encoding();
@@ -284,11 +284,17 @@ pub enum ControllerEvaluationError {
     #[error(transparent)]
     Controller(#[from] ControllerError),
     /// No episodes, or too many, were asked for.
-    #[error("{0} episodes: from 1 to {max}", max = crate::config::MAX_EPISODES)]
-    Episodes(usize),
+    #[error("{episodes} episodes: from 1 to {max}", max = crate::config::MAX_EPISODES)]
+    Episodes {
+        /// The episodes asked for.
+        episodes: usize,
+    },
     /// The evaluation threads could not be started.
-    #[error("cannot start the evaluation threads: {0}")]
-    Threads(String),
+    #[error("cannot start the evaluation threads: {why}")]
+    Threads {
+        /// Why they could not.
+        why: String,
+    },
     /// An episode could not be run.
     #[error(transparent)]
     Episode(#[from] EpisodeError),
@@ -305,14 +311,14 @@ pub fn evaluate(
     each: bool,
 ) -> Result<Evaluation, ControllerEvaluationError> {
     if !(1..=crate::config::MAX_EPISODES as usize).contains(&episodes) {
-        return Err(ControllerEvaluationError::Episodes(episodes));
+        return Err(ControllerEvaluationError::Episodes { episodes });
     }
-    let threads =
-        threads_or_cores(threads).map_err(|e| ControllerEvaluationError::Threads(e.to_string()))?;
+    let threads = threads_or_cores(threads)
+        .map_err(|e| ControllerEvaluationError::Threads { why: e.to_string() })?;
     let (controller, problem_config) = ControllerFile::read(path)?;
     let problem = problem_config.build();
-    let evaluator =
-        Evaluator::new(threads).map_err(|e| ControllerEvaluationError::Threads(e.to_string()))?;
+    let evaluator = Evaluator::new(threads)
+        .map_err(|e| ControllerEvaluationError::Threads { why: e.to_string() })?;
     problem.check()?;
     let space = problem.variation_space();
     let conditions = space.eval_conditions(seed, episodes);

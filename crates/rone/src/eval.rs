@@ -104,8 +104,11 @@ pub enum EvaluationError {
     Episode(#[from] EpisodeError),
     /// Part of what runs the episodes was lost midway (a rank of an MPI job died or
     /// stopped answering, or the job is being stopped): the generation cannot finish.
-    #[error("{0}")]
-    Lost(String),
+    #[error("{why}")]
+    Lost {
+        /// What was lost, and why.
+        why: String,
+    },
 }
 
 /// Scores every genome of a population on every condition: the run loop's view of

@@ -305,8 +305,11 @@ pub enum WriteError {
         what: &'static str,
     },
     /// A file is there that rone creates new, and never replaces.
-    #[error("{0}: already exists; rone makes this file new and does not replace it")]
-    Exists(PathBuf),
+    #[error("{path}: already exists; rone makes this file new and does not replace it")]
+    Exists {
+        /// The file.
+        path: PathBuf,
+    },
     /// Something other than a file is there: a link, a folder, a device.
     #[error(
         "{path}: is {found}, not a file; rone writes nothing through or over it (it would \
@@ -429,7 +432,9 @@ fn remove_stale_temporary(tmp: &Path, kind: &FileKind) -> Result<(), WriteError>
 /// Creates the file `path`, which must not exist (nor be a link), for appending to.
 pub fn create_new(path: &Path) -> Result<std::fs::File, WriteError> {
     std::fs::File::create_new(path).map_err(|source| match source.kind() {
-        std::io::ErrorKind::AlreadyExists => WriteError::Exists(path.to_path_buf()),
+        std::io::ErrorKind::AlreadyExists => WriteError::Exists {
+            path: path.to_path_buf(),
+        },
         _ => WriteError::Io {
             path: path.to_path_buf(),
             source,

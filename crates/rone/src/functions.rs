@@ -217,7 +217,12 @@ pub(crate) fn median(sorted: &[u64]) -> Option<f64> {
 /// The test functions take parameter vectors, which NEAT does not search.
 #[derive(Debug, thiserror::Error)]
 #[error(
-    "NEAT evolves networks, not parameter vectors: the test functions take xnes, snes, cmaes, sss or openai-es"
+    "NEAT evolves networks, not parameter vectors: the test functions take {}",
+    crate::config::Algorithm::VECTOR_ALGORITHMS
+        .iter()
+        .map(|(name, _)| *name)
+        .collect::<Vec<_>>()
+        .join(", ")
 )]
 pub struct NotAVectorOptimizer;
 

@@ -9,12 +9,13 @@
 //!
 //! The parts, from the bottom up (the layers are a test, `tests/it/architecture.rs`, and
 //! a chapter of the guide, `docs/architecture.md`): [`seed`] (named random streams),
-//! [`validate`] (the vocabulary of invalid values), [`files`] (bounded reads, atomic
-//! writes that replace only what rone wrote, folder locks), [`aggregation`] (episode scores into fitness),
+//! [`validate`] (the vocabulary of invalid values), [`keys`] (an algorithm's keys,
+//! declared once), [`files`] (bounded reads, atomic writes that replace only what rone
+//! wrote, folder locks), [`aggregation`] (episode scores into fitness),
 //! [`variation`] (condition spaces and matrices), [`schedule`] (which conditions each
 //! generation uses, the budget), [`lanes`] (SIMD lanes chosen at run time), [`net`]
 //! (controllers), [`optim`] (ask/tell optimizers), [`neat`] (NEAT's genomes, networks
-//! and population), [`search`] (genotypes, their encodings, the vector optimizers and
+//! and population), [`registry`] (the one list of vector algorithms), [`search`] (genotypes, their encodings, the vector optimizers and
 //! NEAT behind one interface), [`body`] (a controller's network or genome, as a file
 //! holds it), [`problems`], [`eval`] (serial and threaded evaluation); above them
 //! [`config`] (the experiment file), [`controller`] (the saved controller format),
@@ -32,11 +33,13 @@ pub mod controller;
 pub mod eval;
 pub mod files;
 pub mod functions;
+pub mod keys;
 pub mod lanes;
 pub mod neat;
 pub mod net;
 pub mod optim;
 pub mod problems;
+pub mod registry;
 pub mod run;
 pub mod run_folder;
 pub mod schedule;

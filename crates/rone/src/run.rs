@@ -169,10 +169,13 @@ pub enum RunError {
     },
     /// The checkpoint leaves no generation to run and no best controller.
     #[error(
-        "{0}: its checkpoint leaves no generation to run in the budget and holds no best \
+        "{folder}: its checkpoint leaves no generation to run in the budget and holds no best \
          controller; it was not written by this run"
     )]
-    NoBest(PathBuf),
+    NoBest {
+        /// The run folder.
+        folder: PathBuf,
+    },
     /// The thread pool could not be built.
     #[error("cannot start {threads} evaluation threads: {message}")]
     Threads {
@@ -961,7 +964,10 @@ impl RunState {
             .iter()
             .any(|f| *f != folder.lock_path())
         {
-            return Err(FolderError::Exists(out.to_path_buf()).into());
+            return Err(FolderError::Exists {
+                path: out.to_path_buf(),
+            }
+            .into());
         }
         let experiment = context.experiment;
         let config = out.join("config.toml");
@@ -1151,8 +1157,8 @@ impl RunState {
     ) -> RunError {
         match (error, before) {
             (EvaluationError::Episode(e), _) => RunError::Episode(e),
-            (EvaluationError::Lost(why), None) => RunError::Episode(EpisodeError(why)),
-            (EvaluationError::Lost(why), Some(before)) => {
+            (EvaluationError::Lost { why }, None) => RunError::Episode(EpisodeError::new(why)),
+            (EvaluationError::Lost { why }, Some(before)) => {
                 self.search = before.search;
                 self.budget = before.budget;
                 self.best = before.best;
@@ -1194,10 +1200,9 @@ impl RunState {
         }
         // Validation makes the first generation fit in the budget; only a checkpoint that
         // this run did not write can leave none.
-        let best = self
-            .best
-            .clone()
-            .ok_or_else(|| RunError::NoBest(context.out.to_path_buf()))?;
+        let best = self.best.clone().ok_or_else(|| RunError::NoBest {
+            folder: context.out.to_path_buf(),
+        })?;
         let test = if experiment.test_episodes > 0 {
             let matrix = context.schedule.test_matrix(experiment.test_episodes);
             let scores = match context.evaluate(std::slice::from_ref(&best.genotype), &matrix) {

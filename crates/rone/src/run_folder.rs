@@ -79,12 +79,18 @@ pub enum FolderError {
     },
     /// The folder exists and replacing it was not asked for.
     #[error(
-        "{0}: the run folder already exists (choose another --out, --resume it, or --force to replace it)"
+        "{path}: the run folder already exists (choose another --out, --resume it, or --force to replace it)"
     )]
-    Exists(PathBuf),
+    Exists {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The folder to resume holds no run.
-    #[error("{0}: not a run folder to resume (it has no config.toml)")]
-    NotRunFolder(PathBuf),
+    #[error("{path}: not a run folder to resume (it has no config.toml)")]
+    NotRunFolder {
+        /// The folder.
+        path: PathBuf,
+    },
     /// The folder holds something rone did not write (`entry` says what, and why).
     #[error(
         "{folder}: left as it is, because it is not a rone run folder: it holds {entry} (a run \
@@ -250,7 +256,9 @@ impl RunFolder {
             }
         }
         if !force {
-            return Err(FolderError::Exists(path.to_path_buf()));
+            return Err(FolderError::Exists {
+                path: path.to_path_buf(),
+            });
         }
         // Checked before anything is locked or removed.
         Self::check_clearable(path, inputs)?;
@@ -279,7 +287,9 @@ impl RunFolder {
     pub fn open(path: &Path) -> Result<RunFolder, FolderError> {
         let check = || {
             if !std::fs::metadata(path.join("config.toml")).is_ok_and(|m| m.is_file()) {
-                return Err(FolderError::NotRunFolder(path.to_path_buf()));
+                return Err(FolderError::NotRunFolder {
+                    path: path.to_path_buf(),
+                });
             }
             run_folder_files(path).map(drop)
         };
@@ -294,7 +304,7 @@ impl RunFolder {
     pub fn open_or_create(path: &Path) -> Result<(RunFolder, bool), FolderError> {
         match Self::create(path, false, &[]) {
             Ok((folder, _)) => Ok((folder, false)),
-            Err(FolderError::Exists(_)) => {
+            Err(FolderError::Exists { .. }) => {
                 run_folder_files(path)?;
                 let folder = RunFolder::lock(path)?;
                 run_folder_files(path)?;
@@ -311,7 +321,9 @@ impl RunFolder {
         if existed {
             let lock = path.join(LOCK_FILE);
             if run_folder_files(path)?.iter().any(|f| *f != lock) {
-                return Err(FolderError::Exists(path.to_path_buf()));
+                return Err(FolderError::Exists {
+                    path: path.to_path_buf(),
+                });
             }
         }
         Ok(folder)

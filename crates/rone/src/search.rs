@@ -2,7 +2,7 @@
 //! turns into controllers, and learns from their fitness.
 //!
 //! Two kinds of search exist: the vector optimizers of [`crate::optim`] (xNES, sNES,
-//! CMA-ES, SSS, OpenAI-ES), whose genotypes are parameter vectors of a fixed network,
+//! CMA-ES, SSS, OpenAI-ES, PGPE: the list of [`crate::registry`]), whose genotypes are parameter vectors of a fixed network,
 //! and NEAT, whose genotypes are genomes that grow their own network. The run loop, the
 //! evaluator and the controller file treat both alike.
 
@@ -12,9 +12,7 @@ use crate::neat::network::NeatNetwork;
 use crate::neat::population::Neat;
 use crate::net::lockstep::{AnyLaneController, LaneNetwork, PerLane};
 use crate::net::{Controller, Network, NetworkSpec};
-use crate::optim::{
-    Cmaes, OpenAiEs, Optimizer, Restart, RestartStateError, Restarting, Snes, Sss, Xnes,
-};
+use crate::optim::{Optimizer, Restart, RestartStateError};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -160,39 +158,93 @@ pub trait Search {
     fn restarts(&self) -> &[Restart];
 }
 
-/// The search of a run, whichever its algorithm: a value that serialises, so that a
-/// checkpoint holds it whole and a run resumed from it continues identically.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum AnySearch {
-    /// xNES.
-    Xnes(Xnes),
-    /// sNES.
-    Snes(Snes),
-    /// CMA-ES.
-    Cmaes(Cmaes),
-    /// CMA-ES with restarts (IPOP or BIPOP).
-    RestartingCmaes(Box<Restarting<Cmaes>>),
-    /// SSS.
-    Sss(Sss),
-    /// OpenAI-ES.
-    OpenAiEs(OpenAiEs),
-    /// NEAT.
-    Neat(Neat),
+/// Declares [`AnySearch`] and its dispatch to the vector optimizers from the list of
+/// [`crate::with_algorithms`].
+macro_rules! any_search {
+    ($($variant:ident : $ty:ty, $python:literal $(+ $extra:ident($extra_ty:ty))?;)*) => {
+        /// The search of a run, whichever its algorithm: a value that serialises, so that a
+        /// checkpoint holds it whole and a run resumed from it continues identically.
+        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[serde(rename_all = "kebab-case")]
+        pub enum AnySearch {
+            $(
+                #[doc = concat!("`rone.", $python, "`'s search.")]
+                $variant($ty),
+                $(
+                    #[doc = concat!("`rone.", $python, "`'s search, as ", stringify!($extra), ".")]
+                    $extra($extra_ty),
+                )?
+            )*
+            /// NEAT.
+            Neat(Neat),
+        }
+
+        /// `Some(body)` with `$o` bound to the vector optimizer of the search `$search`
+        /// (by reference or by mutable reference, as `$search` is), or `None` for NEAT.
+        macro_rules! with_optimizer {
+            ($search:expr, $o:ident => $body:expr) => {
+                match $search {
+                    $(
+                        AnySearch::$variant($o) => Some($body),
+                        $(AnySearch::$extra($o) => Some($body),)?
+                    )*
+                    AnySearch::Neat(_) => None,
+                }
+            };
+        }
+
+        $(
+            impl From<$ty> for AnySearch {
+                fn from(search: $ty) -> Self {
+                    AnySearch::$variant(search)
+                }
+            }
+            $(
+                impl From<$extra_ty> for AnySearch {
+                    fn from(search: $extra_ty) -> Self {
+                        AnySearch::$extra(search)
+                    }
+                }
+
+                impl From<$crate::optim::MaybeRestarting<$ty>> for AnySearch {
+                    fn from(search: $crate::optim::MaybeRestarting<$ty>) -> Self {
+                        match search {
+                            $crate::optim::MaybeRestarting::Once(once) => AnySearch::$variant(once),
+                            $crate::optim::MaybeRestarting::Restarting(r) => AnySearch::$extra(r),
+                        }
+                    }
+                }
+            )?
+        )*
+
+        impl AnySearch {
+            /// The vector optimizer, boxed; none for NEAT.
+            pub fn into_optimizer(self) -> Option<Box<dyn Optimizer>> {
+                match self {
+                    $(
+                        AnySearch::$variant(o) => Some(Box::new(o)),
+                        $(AnySearch::$extra(o) => Some(Box::new(o)),)?
+                    )*
+                    AnySearch::Neat(_) => None,
+                }
+            }
+        }
+    };
 }
+
+crate::with_algorithms!(any_search);
 
 impl AnySearch {
     /// The centre of the search distribution (the mean of xNES, sNES and CMA-ES, the
-    /// centre of OpenAI-ES); none for SSS and NEAT, which keep a population instead.
+    /// centre of OpenAI-ES and PGPE); none for SSS and NEAT, which keep a population
+    /// instead.
     pub fn centre(&self) -> Option<&[f64]> {
-        match self {
-            AnySearch::Xnes(o) => Some(&o.mean),
-            AnySearch::Snes(o) => Some(&o.mean),
-            AnySearch::Cmaes(o) => Some(&o.mean),
-            AnySearch::RestartingCmaes(o) => Some(&o.search.mean),
-            AnySearch::OpenAiEs(o) => Some(&o.centre),
-            AnySearch::Sss(_) | AnySearch::Neat(_) => None,
-        }
+        with_optimizer!(self, o => o.centre()).flatten()
+    }
+
+    /// The vector optimizer, if the search is one.
+    pub fn optimizer(&self) -> Option<&dyn Optimizer> {
+        with_optimizer!(self, o => o as &dyn Optimizer)
     }
 
     /// Why this state (read back from a checkpoint or a saved optimizer) cannot stand
@@ -264,22 +316,6 @@ fn same_shape(a: &ciborium::Value, b: &ciborium::Value) -> bool {
         }
         _ => false,
     }
-}
-
-/// `Some(body)` with `$o` bound to the vector optimizer of the search `$search` (by
-/// reference or by mutable reference, as `$search` is), or `None` for NEAT.
-macro_rules! with_optimizer {
-    ($search:expr, $o:ident => $body:expr) => {
-        match $search {
-            AnySearch::Xnes($o) => Some($body),
-            AnySearch::Snes($o) => Some($body),
-            AnySearch::Cmaes($o) => Some($body),
-            AnySearch::RestartingCmaes($o) => Some($body),
-            AnySearch::Sss($o) => Some($body),
-            AnySearch::OpenAiEs($o) => Some($body),
-            AnySearch::Neat(_) => None,
-        }
-    };
 }
 
 /// A vector optimizer proposes parameter vectors; NEAT proposes every genome of its

@@ -108,9 +108,12 @@ pub enum SweepError {
     Config(#[from] ConfigError),
     /// The output folder holds another sweep's results.
     #[error(
-        "{0}: the folder holds the results of another sweep (its sweep.json lists other runs); choose another --out"
+        "{folder}: the folder holds the results of another sweep (its sweep.json lists other runs); choose another --out"
     )]
-    OtherSweep(PathBuf),
+    OtherSweep {
+        /// The output folder.
+        folder: PathBuf,
+    },
     /// A run failed.
     #[error("run {name}: {source}")]
     Run {
@@ -137,12 +140,18 @@ pub enum SweepError {
     Folder(#[from] FolderError),
     /// The sweep was asked to stop and did, its runs in progress after a checkpoint.
     #[error(
-        "{0}: the sweep stopped, its runs in progress with a checkpoint; run the same rone sweep command again to resume"
+        "{folder}: the sweep stopped, its runs in progress with a checkpoint; run the same rone sweep command again to resume"
     )]
-    Stopped(PathBuf),
+    Stopped {
+        /// The sweep folder.
+        folder: PathBuf,
+    },
     /// The threads of the runs could not be started.
-    #[error("cannot start {0} parallel runs")]
-    Threads(usize),
+    #[error("cannot start {jobs} parallel runs")]
+    Threads {
+        /// The parallel runs asked for.
+        jobs: usize,
+    },
     /// A file of the sweep folder could not be written.
     #[error(transparent)]
     Write(#[from] WriteError),
@@ -605,7 +614,9 @@ impl Sweep {
             })?;
         }
         if Manifest::read(out)? != manifest {
-            return Err(SweepError::OtherSweep(out.to_path_buf()));
+            return Err(SweepError::OtherSweep {
+                folder: out.to_path_buf(),
+            });
         }
         Ok(())
     }
@@ -714,7 +725,7 @@ impl Sweep {
                 std::thread::Builder::new()
                     .name("rone-sweep-run".into())
                     .spawn_scoped(scope, work)
-                    .map_err(|_| SweepError::Threads(options.jobs))?;
+                    .map_err(|_| SweepError::Threads { jobs: options.jobs })?;
             }
             Ok::<(), SweepError>(())
         })?;
@@ -937,11 +948,15 @@ pub fn run_in(
     stop: Option<&AtomicBool>,
 ) -> Result<RunOutcome, SweepError> {
     if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
-        return Err(SweepError::Stopped(out.to_path_buf()));
+        return Err(SweepError::Stopped {
+            folder: out.to_path_buf(),
+        });
     }
     let path = out.join(name);
     let failed = |source| match source {
-        RunError::Stopped { .. } => SweepError::Stopped(out.to_path_buf()),
+        RunError::Stopped { .. } => SweepError::Stopped {
+            folder: out.to_path_buf(),
+        },
         source => SweepError::Run {
             name: name.to_string(),
             source,

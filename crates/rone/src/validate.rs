@@ -1,8 +1,9 @@
 //! The vocabulary of validation that the experiment file, the problems and the networks
 //! share, so that a problem or a network can say what is wrong with its settings without
 //! knowing the experiment file: a key outside its range ([`InvalidKey`], [`Allowed`],
-//! [`first_outside`]) and a name that is not one of a list ([`from_name`], [`UnknownName`]). The experiment
-//! file ([`crate::config`]) turns them into errors that name the file and the section.
+//! [`first_outside`]) and a name that is not one of a list ([`from_name`], [`UnknownName`]).
+//! The experiment file ([`crate::config`]) turns them into errors that name the file and
+//! the section: [`ConfigError`], which the algorithms' keys ([`crate::keys`]) return too.
 
 /// The range a number of a `[problem]` section must be in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -71,4 +72,79 @@ pub fn from_name<T: Copy>(kind: &str, all: &[(&str, T)], name: &str) -> Result<T
             name: name.into(),
             expected: all.iter().map(|(n, _)| n.to_string()).collect(),
         })
+}
+
+/// A mistake in an experiment file or an override.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The text is not valid TOML.
+    #[error("{origin}: {}", self.detail())]
+    Syntax {
+        /// Where the text came from (a file name, or "the embedded default").
+        origin: String,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A key is unknown or its value has the wrong type.
+    #[error("{origin}: {}", self.detail())]
+    Schema {
+        /// Where the text came from.
+        origin: String,
+        /// The key's dotted path and what was wrong.
+        message: String,
+    },
+    /// An override is not of the form `section.key=value`.
+    #[error("--set {text:?}: {message}")]
+    Override {
+        /// The override as given.
+        text: String,
+        /// What was wrong.
+        message: String,
+    },
+    /// A value is outside what is allowed.
+    #[error("{origin}: {}", self.detail())]
+    Invalid {
+        /// Where the text came from.
+        origin: String,
+        /// The key's dotted path.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        expected: String,
+    },
+}
+
+impl ConfigError {
+    /// What is wrong, without where the text came from (for an error inside a file
+    /// that names itself, such as a controller file's `problem`).
+    pub fn detail(&self) -> String {
+        match self {
+            ConfigError::Syntax { message, .. } => format!("not valid TOML: {message}"),
+            ConfigError::Schema { message, .. } => message.clone(),
+            ConfigError::Invalid {
+                key,
+                value,
+                expected,
+                ..
+            } => format!("{key} = {value} is not allowed: expected {expected}"),
+            ConfigError::Override { .. } => self.to_string(),
+        }
+    }
+
+    /// The error of `key` = `value` from `origin`, which should have been `expected`.
+    pub(crate) fn invalid(
+        origin: &str,
+        key: &str,
+        value: &dyn std::fmt::Display,
+        expected: &str,
+    ) -> Self {
+        ConfigError::Invalid {
+            origin: origin.into(),
+            key: key.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
 }

@@ -304,9 +304,10 @@ fn functions_prints_a_json_summary() {
     assert_eq!(report["solved"], 0);
     assert!(report["median"].is_null() && report["runs"][0]["evaluations_to_target"].is_null());
 
+    // The names come from the list of algorithms, PGPE's among them.
     fails_with(
         &rone(&["functions", "--algorithm", "nes"], dir.path()),
-        &["algorithm.name", "nes", "cmaes"],
+        &["--algorithm", "nes", "cmaes", "pgpe"],
     );
     fails_with(
         &rone(&["functions", "--set", "population=1"], dir.path()),
@@ -316,9 +317,10 @@ fn functions_prints_a_json_summary() {
         &rone(&["functions", "--function", "sphre"], dir.path()),
         &["sphre", "rosenbrock"],
     );
+    // NEAT evolves networks, not vectors: it is not one of the choices here.
     fails_with(
         &rone(&["functions", "--algorithm", "neat"], dir.path()),
-        &["NEAT", "vectors", "cmaes"],
+        &["'neat'", "--algorithm", "cmaes"],
     );
 }
 

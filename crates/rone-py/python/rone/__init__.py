@@ -1,6 +1,7 @@
 """rone: robust neuroevolution, from Rust.
 
-The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``) take the
+The ask/tell optimizers (``XNES``, ``SNES``, ``CMAES``, ``SSS``, ``OpenAIES``,
+``PGPE``: ``OPTIMIZERS`` names them, each class's ``summary`` says what it is) take the
 keys of a rone experiment file's ``[algorithm]`` section as keyword arguments;
 ``Network`` steps a controller of rone's layout and ``load_controller`` reads a saved
 one (a run's ``best.json``); ``read_run`` reads a whole run folder; ``evolve`` runs
@@ -17,6 +18,8 @@ Fitness is MAXIMISED everywhere in rone: ``tell`` wants higher-is-better numbers
 
 from ._rone import (
     CMAES,
+    OPTIMIZERS,
+    PGPE,
     SNES,
     SSS,
     XNES,
@@ -42,6 +45,8 @@ else:
 
 __all__ = [
     "CMAES",
+    "OPTIMIZERS",
+    "PGPE",
     "SNES",
     "SSS",
     "XNES",

@@ -10,8 +10,16 @@ import numpy.typing as npt
 
 __version__: str
 
+OPTIMIZERS: tuple[str, ...]
+"""The optimizer classes' names, in the order of rone's list of algorithms."""
+
 class Optimizer:
     """An ask/tell optimizer over real vectors. Fitness is MAXIMISED."""
+
+    algorithm: str
+    """The algorithm's name in the experiment file (``algorithm.name``)."""
+    summary: str
+    """What the algorithm is, and its reference."""
 
     def ask(self) -> npt.NDArray[np.float64]:
         """The candidates of the next generation, one per row: shape (λ, dim)."""
@@ -29,7 +37,7 @@ class Optimizer:
         """The centre of the search distribution (None for SSS)."""
     @property
     def sigma(self) -> float | npt.NDArray[np.float64]:
-        """σ (an array for SNES; the mean mutation size for SSS)."""
+        """σ (an array for SNES and PGPE; the mean mutation size for SSS)."""
     @property
     def extra_candidate(self) -> npt.NDArray[np.float64] | None:
         """The mean, to evaluate beside the population, with evaluate_centre=True."""
@@ -74,6 +82,13 @@ class SSS(Optimizer):
 
 class OpenAIES(Optimizer):
     """OpenAI-ES. Keys: samples, noise_std, step, weight_decay, evaluate_centre, ..."""
+
+    def __init__(
+        self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any
+    ) -> None: ...
+
+class PGPE(Optimizer):
+    """PGPE with ClipUp. Keys: samples, step, max_speed, momentum, sigma0, stdev_learning_rate, ..."""
 
     def __init__(
         self, dim: int, seed: int = 0, x0: npt.ArrayLike | None = None, **keys: Any

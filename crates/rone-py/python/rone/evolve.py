@@ -353,7 +353,7 @@ def evolve(
       ``"reset-options"`` (``env.reset(options={"conditions": conditions})``). With no
       variation, episodes differ by their seed only.
     - `algorithm`: a name (``"xnes"``, ``"snes"``, ``"cmaes"``, ``"sss"``,
-      ``"openai-es"``, ``"neat"``) or a dict of the ``[algorithm]`` keys with its
+      ``"openai-es"``, ``"pgpe"``, ``"neat"``) or a dict of the ``[algorithm]`` keys with its
       ``name``; `controller`, `method` and `run`: dicts of the ``[controller]``,
       ``[method]`` and ``[run]`` keys (``run`` without ``seed`` and ``threads``, which are
       `seed` and `workers`). Unknown keys and bad values raise a ValueError naming them.

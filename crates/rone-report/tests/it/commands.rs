@@ -48,7 +48,7 @@ fn a_study_is_reproduced_into_its_folder_once() {
         )
         .unwrap_err();
         assert!(
-            matches!(e, ReproduceError::Invalid(_)) && e.to_string().contains(needle),
+            matches!(e, ReproduceError::Invalid { .. }) && e.to_string().contains(needle),
             "{e}"
         );
     }
@@ -72,7 +72,7 @@ fn a_study_never_overwrites_a_file_it_did_not_write() {
     };
     let e = reproduce(&options, None).unwrap_err();
     assert!(
-        matches!(e, ReproduceError::NotOurs(_)) && e.to_string().contains("swarm.toml"),
+        matches!(e, ReproduceError::NotOurs { .. }) && e.to_string().contains("swarm.toml"),
         "{e}"
     );
     assert_eq!(
@@ -108,7 +108,11 @@ fn an_episode_becomes_a_page_and_a_car_is_sent_to_torcs_trace() {
     let car = dir.path().join("car.json");
     std::fs::write(&car, file.to_string()).unwrap();
     let e = write_page(&car, 0, &dir.path().join("car.html")).unwrap_err();
-    assert!(matches!(e, ReplayError::CarRacing(_)), "{e}");
+    assert!(
+        matches!(&e, ReplayError::Unavailable { path, .. } if *path == car),
+        "{e}"
+    );
+    assert!(e.to_string().contains("rone torcs trace"), "{e}");
     assert!(!dir.path().join("car.html").exists());
 }
 

@@ -18,11 +18,11 @@ pub mod run;
 mod schema;
 mod set;
 
-pub use crate::validate::{Allowed, InvalidKey, UnknownName, first_outside, from_name};
-pub use algorithm::{
-    Algorithm, AlgorithmConfig, CmaesConfig, NeatConfig, OpenAiEsConfig, SnesConfig, SssConfig,
-    XnesConfig,
+pub use crate::keys::MAX_COUNT;
+pub use crate::validate::{
+    Allowed, ConfigError, InvalidKey, UnknownName, first_outside, from_name,
 };
+pub use algorithm::{Algorithm, AlgorithmConfig, MAX_FULL_COVARIANCE};
 pub use controller::ControllerConfig;
 pub use method::{MAX_EPISODES, MethodConfig, PostEvaluation};
 pub use problem::ProblemConfig;
@@ -37,65 +37,6 @@ use crate::search::{AnySearch, Encoding, NeatSpec};
 use crate::seed::stream;
 use crate::variation::Sampling;
 use serde::{Deserialize, Serialize};
-
-/// A mistake in an experiment file or an override.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum ConfigError {
-    /// The text is not valid TOML.
-    #[error("{origin}: not valid TOML: {message}")]
-    Syntax {
-        /// Where the text came from (a file name, or "the embedded default").
-        origin: String,
-        /// The parser's message, with line and column.
-        message: String,
-    },
-    /// A key is unknown or its value has the wrong type.
-    #[error("{origin}: {message}")]
-    Schema {
-        /// Where the text came from.
-        origin: String,
-        /// The key's dotted path and what was wrong.
-        message: String,
-    },
-    /// An override is not of the form `section.key=value`.
-    #[error("--set {text:?}: {message}")]
-    Override {
-        /// The override as given.
-        text: String,
-        /// What was wrong.
-        message: String,
-    },
-    /// A value is outside what is allowed.
-    #[error("{origin}: {key} = {value} is not allowed: expected {expected}")]
-    Invalid {
-        /// Where the text came from.
-        origin: String,
-        /// The key's dotted path.
-        key: String,
-        /// The value given.
-        value: String,
-        /// What is allowed.
-        expected: String,
-    },
-}
-
-impl ConfigError {
-    /// The error of `key` = `value` from `origin`, which should have been `expected`.
-    pub(crate) fn invalid(
-        origin: &str,
-        key: &str,
-        value: &dyn std::fmt::Display,
-        expected: &str,
-    ) -> Self {
-        ConfigError::Invalid {
-            origin: origin.into(),
-            key: key.into(),
-            value: value.to_string(),
-            expected: expected.into(),
-        }
-    }
-}
 
 /// An experiment file as written, before validation.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -189,7 +130,7 @@ impl ExperimentFile {
         let problem = self.problem.resolved();
         let built = problem.build();
         let (inputs, outputs) = (built.observation_size(), built.action_size());
-        let (controller, encoding, algorithm) = if let AlgorithmConfig::Neat(_) = self.algorithm {
+        let (controller, encoding, algorithm) = if self.algorithm.is_neat() {
             if self.controller.is_some() {
                 return Err(ConfigError::Schema {
                     origin: origin.into(),
@@ -199,7 +140,7 @@ impl ExperimentFile {
                 });
             }
             let algorithm = self.algorithm.resolve(0, origin)?;
-            let Algorithm::Neat { params } = &algorithm else {
+            let Algorithm::Neat(params) = &algorithm else {
                 unreachable!("a NEAT section resolves to NEAT")
             };
             let encoding = Encoding::Neat(NeatSpec {

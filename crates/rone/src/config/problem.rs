@@ -1,65 +1,129 @@
 //! The `[problem]` section: which problem, chosen by `problem.name`, with its keys. Each
-//! problem's keys, defaults and checks are its own configuration type's (in
-//! [`crate::problems`]); this section chooses among them, builds the problem, and
-//! describes it for a controller file.
+//! problem's keys, name, defaults and checks are its own section type's, in its module
+//! of [`crate::problems`] (its [`ProblemSection`]); the one list of problems,
+//! `with_problems!` in [`crate::problems`], makes this section's choice among them: the
+//! names, the reading, the checks, the building and the description for a controller
+//! file.
 
+use super::schema::{Named, written_table};
 use super::{ConfigError, deserialize_section, take_name};
-use crate::problems::Problem;
-use crate::problems::car_racing::{CarRacing, CarRacingConfig};
-use crate::problems::double_pole::{DoublePole, DoublePoleConfig};
-use crate::problems::external::{External, ExternalConfig};
-use crate::problems::swarm::{SwarmConfig, SwarmForaging};
+use crate::problems::{Problem, ProblemSection};
 use serde::{Deserialize, Serialize};
 
-/// The `[problem]` section, chosen by `problem.name`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "name", rename_all = "kebab-case")]
-pub enum ProblemConfig {
-    /// Double-pole balancing (`double-pole`, the default).
-    DoublePole(DoublePoleConfig),
-    /// Car racing in TORCS (`car-racing`).
-    CarRacing(CarRacingConfig),
-    /// Swarm foraging (`swarm-foraging`).
-    SwarmForaging(SwarmConfig),
-    /// An environment outside rone (`external`), whose episodes whoever runs the
-    /// experiment supplies (the Python package's `rone.evolve`).
-    External(ExternalConfig),
+/// Declares [`ProblemConfig`] and its dispatch from the list of problems.
+macro_rules! problem_enum {
+    ($($variant:ident : $module:ident :: $section:ident;)*) => {
+        /// The `[problem]` section, chosen by `problem.name`. It serialises as the
+        /// section: `name`, then the problem's keys.
+        #[derive(Clone, Debug, PartialEq)]
+        pub enum ProblemConfig {
+            $(
+                #[doc = concat!(
+                    "The section of [`", stringify!($section), "`](crate::problems::",
+                    stringify!($module), "::", stringify!($section), ")."
+                )]
+                $variant(crate::problems::$module::$section),
+            )*
+        }
+
+        impl ProblemConfig {
+            /// The names of the problems, as `problem.name` takes them.
+            pub const NAMES: &'static [&'static str] =
+                &[$(<crate::problems::$module::$section as ProblemSection>::NAME,)*];
+
+            /// Its `problem.name`.
+            pub fn name(&self) -> &'static str {
+                match self {
+                    $(ProblemConfig::$variant(_) => {
+                        <crate::problems::$module::$section as ProblemSection>::NAME
+                    })*
+                }
+            }
+
+            /// The `[problem]` section from its TOML `table` (from `origin`, named in
+            /// errors); its values are checked by [`ProblemConfig::from_checked_table`].
+            pub fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
+                let default = ProblemConfig::default();
+                let name = take_name(&mut table, "problem", default.name(), origin)?;
+                let body = toml::Value::Table(table);
+                match name.as_str() {
+                    $(<crate::problems::$module::$section as ProblemSection>::NAME => Ok(
+                        ProblemConfig::$variant(deserialize_section(body, "problem.", origin)?),
+                    ),)*
+                    other => Err(ConfigError::invalid(
+                        origin,
+                        "problem.name",
+                        &format_args!("{other:?}"),
+                        &format!("one of {}", Self::NAMES.join(", ")),
+                    )),
+                }
+            }
+
+            /// The same problem with its defaults filled in.
+            pub fn resolved(&self) -> Self {
+                match self {
+                    $(ProblemConfig::$variant(c) => ProblemConfig::$variant(c.resolved()),)*
+                }
+            }
+
+            /// The problem, ready to run episodes.
+            pub fn build(&self) -> Box<dyn Problem> {
+                match self {
+                    $(ProblemConfig::$variant(c) => Box::new(c.build()),)*
+                }
+            }
+
+            /// The same kind of problem with every key at its default, if it has defaults.
+            fn defaults(&self) -> Option<Self> {
+                match self {
+                    $(ProblemConfig::$variant(c) => c.defaults().map(ProblemConfig::$variant),)*
+                }
+            }
+
+            pub(super) fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+                match self {
+                    $(ProblemConfig::$variant(c) => c.validate(),)*
+                }
+                .map_err(|invalid| ConfigError::Invalid {
+                    origin: origin.into(),
+                    key: format!("problem.{}", invalid.key),
+                    value: invalid.value,
+                    expected: invalid.expected,
+                })
+            }
+        }
+
+        impl Serialize for ProblemConfig {
+            fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+                match self {
+                    $(ProblemConfig::$variant(config) => {
+                        Named { name: self.name(), keys: config }.serialize(serializer)
+                    })*
+                }
+            }
+        }
+    };
 }
 
+crate::problems::with_problems!(problem_enum);
+
 impl Default for ProblemConfig {
+    /// The extended double pole.
     fn default() -> Self {
-        ProblemConfig::DoublePole(DoublePoleConfig::default())
+        ProblemConfig::DoublePole(Default::default())
+    }
+}
+
+/// Read back from a file rone wrote (a controller file's `problem`, in JSON); errors name
+/// the key (`problem.…`).
+impl<'de> Deserialize<'de> for ProblemConfig {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let table = written_table(deserializer)?;
+        Self::from_table(table, "").map_err(|e| serde::de::Error::custom(e.detail()))
     }
 }
 
 impl ProblemConfig {
-    /// The `[problem]` section from its TOML table.
-    pub(super) fn from_table(mut table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
-        let name = take_name(&mut table, "problem", "double-pole", origin)?;
-        let body = toml::Value::Table(table);
-        match name.as_str() {
-            "double-pole" => Ok(ProblemConfig::DoublePole(deserialize_section(
-                body, "problem.", origin,
-            )?)),
-            "car-racing" => Ok(ProblemConfig::CarRacing(deserialize_section(
-                body, "problem.", origin,
-            )?)),
-            "swarm-foraging" => Ok(ProblemConfig::SwarmForaging(deserialize_section(
-                body, "problem.", origin,
-            )?)),
-            "external" => Ok(ProblemConfig::External(deserialize_section(
-                body, "problem.", origin,
-            )?)),
-            other => Err(ConfigError::Invalid {
-                origin: origin.into(),
-                key: "problem.name".into(),
-                value: format!("{other:?}"),
-                expected: "double-pole, car-racing, swarm-foraging or external (rone.evolve's)"
-                    .into(),
-            }),
-        }
-    }
-
     /// The `[problem]` section from its TOML table, its values checked as an
     /// experiment's are (the Python package's environments take one).
     pub fn from_checked_table(table: toml::Table, origin: &str) -> Result<Self, ConfigError> {
@@ -68,43 +132,16 @@ impl ProblemConfig {
         Ok(problem)
     }
 
-    /// The same problem with its defaults filled in.
-    pub fn resolved(&self) -> Self {
-        match self {
-            ProblemConfig::DoublePole(c) => ProblemConfig::DoublePole(c.resolved()),
-            ProblemConfig::CarRacing(c) => ProblemConfig::CarRacing(c.clone()),
-            ProblemConfig::SwarmForaging(c) => ProblemConfig::SwarmForaging(c.clone()),
-            ProblemConfig::External(c) => ProblemConfig::External(c.clone()),
-        }
-    }
-
-    /// The problem, ready to run episodes.
-    pub fn build(&self) -> Box<dyn Problem> {
-        match self {
-            ProblemConfig::DoublePole(c) => Box::new(DoublePole::new(c)),
-            ProblemConfig::CarRacing(c) => Box::new(CarRacing::new(c)),
-            ProblemConfig::SwarmForaging(c) => Box::new(SwarmForaging::new(c)),
-            ProblemConfig::External(c) => Box::new(External::new(c)),
-        }
-    }
-
     /// The description saved with a controller: the name, the variant and every
-    /// parameter that differs from the variant's default (every key of an external
-    /// problem, which has no defaults).
+    /// parameter that differs from its default (every key of a problem without
+    /// defaults, such as an external one).
     pub fn description(&self) -> serde_json::Value {
-        let defaults = match self {
-            ProblemConfig::External(_) => {
-                return serde_json::to_value(self).expect("a problem serialises");
-            }
-            ProblemConfig::DoublePole(c) => {
-                ProblemConfig::DoublePole(DoublePoleConfig::for_variant(c.variant))
-            }
-            ProblemConfig::CarRacing(_) => ProblemConfig::CarRacing(CarRacingConfig::default()),
-            ProblemConfig::SwarmForaging(_) => ProblemConfig::SwarmForaging(SwarmConfig::default()),
-        };
         let object = |config: &ProblemConfig| match serde_json::to_value(config) {
             Ok(serde_json::Value::Object(map)) => map,
             _ => unreachable!("a problem serialises to a JSON object"),
+        };
+        let Some(defaults) = self.defaults() else {
+            return serde_json::Value::Object(object(self));
         };
         let defaults = object(&defaults);
         let mut this = object(&self.resolved());
@@ -112,21 +149,6 @@ impl ProblemConfig {
             key == "name" || key == "variant" || defaults.get(key) != Some(value)
         });
         serde_json::Value::Object(this)
-    }
-
-    pub(super) fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        match self {
-            ProblemConfig::DoublePole(c) => c.validate(),
-            ProblemConfig::CarRacing(c) => c.validate(),
-            ProblemConfig::SwarmForaging(c) => c.validate(),
-            ProblemConfig::External(c) => c.validate(),
-        }
-        .map_err(|invalid| ConfigError::Invalid {
-            origin: origin.into(),
-            key: format!("problem.{}", invalid.key),
-            value: invalid.value,
-            expected: invalid.expected,
-        })
     }
 }
 

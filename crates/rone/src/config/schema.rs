@@ -84,3 +84,26 @@ pub(crate) fn take_name(
         }),
     }
 }
+
+/// A section chosen by its `name`, serialised as the section: `name`, then its keys.
+#[derive(serde::Serialize)]
+pub(crate) struct Named<'a, T> {
+    /// The section's `name`.
+    pub name: &'static str,
+    /// Its keys.
+    #[serde(flatten)]
+    pub keys: &'a T,
+}
+
+/// A section read back from a file rone wrote (a report, a controller file's `problem`,
+/// a Python optimizer's state), where a key left out may be written as null.
+pub(crate) fn written_table<'de, D: serde::Deserializer<'de>>(
+    deserializer: D,
+) -> Result<toml::Table, D::Error> {
+    let written: std::collections::BTreeMap<String, Option<toml::Value>> =
+        serde::Deserialize::deserialize(deserializer)?;
+    Ok(written
+        .into_iter()
+        .filter_map(|(key, value)| Some((key, value?)))
+        .collect())
+}

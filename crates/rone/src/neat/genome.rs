@@ -3,7 +3,10 @@
 //! number, and the compatibility distance (Stanley & Miikkulainen 2002, sections 3.1–3.3);
 //! and, off by default, the NEAT reference code's weight mutation ([`WeightScheme`]).
 
+use crate::key_group;
+use crate::keys::{Choice, Keys, NON_NEGATIVE, POSITIVE, PROBABILITY};
 use crate::seed::Rng;
+use crate::validate::ConfigError;
 use rand::RngExt as _;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
@@ -60,8 +63,11 @@ pub struct Genome {
 #[non_exhaustive]
 pub enum GenomeError {
     /// Two nodes share an id, or the nodes are not in id order.
-    #[error("node {0} appears twice or out of order (nodes must be listed by increasing id)")]
-    NodeOrder(u32),
+    #[error("node {node} appears twice or out of order (nodes must be listed by increasing id)")]
+    NodeOrder {
+        /// The node's id.
+        node: u32,
+    },
     /// The inputs, bias and outputs are not the expected ones.
     #[error(
         "expected nodes 0…{last_input} to be inputs, {bias} the bias and {first_output}…{last_output} outputs, as the problem has {inputs} inputs and {outputs} outputs"
@@ -82,9 +88,12 @@ pub enum GenomeError {
     },
     /// Two connections share an innovation number, or they are not in its order.
     #[error(
-        "innovation number {0} appears twice or out of order (connections must be listed by increasing innovation number)"
+        "innovation number {innovation} appears twice or out of order (connections must be listed by increasing innovation number)"
     )]
-    InnovationOrder(u64),
+    InnovationOrder {
+        /// The innovation number.
+        innovation: u64,
+    },
     /// A connection names a node the genome does not have.
     #[error("connection {innovation} refers to node {node}, which the genome does not have")]
     Dangling {
@@ -94,11 +103,17 @@ pub enum GenomeError {
         node: u32,
     },
     /// A connection leads into an input or the bias.
-    #[error("connection {0} leads into an input or the bias")]
-    IntoSource(u64),
+    #[error("connection {innovation} leads into an input or the bias")]
+    IntoSource {
+        /// The connection's innovation number.
+        innovation: u64,
+    },
     /// A weight is NaN or infinite.
-    #[error("connection {0} has a weight that is not a finite number")]
-    Weight(u64),
+    #[error("connection {innovation} has a weight that is not a finite number")]
+    Weight {
+        /// The connection's innovation number.
+        innovation: u64,
+    },
 }
 
 /// The innovation numbers and node ids given out so far. The structural mutations of
@@ -156,25 +171,42 @@ impl Innovations {
     }
 }
 
-/// The settings the genome operations read.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GenomeParams {
-    /// Weights are kept to ±this (8, the paper).
-    pub weight_range: f64,
-    /// Every new weight (of an initial genome, a new connection, a replaced weight) is
-    /// uniform in ±this (8, the paper's "initialised in that range"; the NEAT reference
-    /// code starts its genomes in ±1).
-    pub init_range: f64,
-    /// Per weight, the probability of a uniform perturbation rather than a new value (0.9).
-    pub perturb_probability: f64,
-    /// The perturbation's half-width (2.5, as in the NEAT reference code).
-    pub perturbation: f64,
-    /// Whether add-connection may make recurrent connections (true: the non-Markovian
-    /// double pole needs them).
-    pub recurrent: bool,
-    /// How a weight mutation treats each weight (independent: section 4.1).
-    #[serde(default, skip_serializing_if = "WeightScheme::is_independent")]
-    pub weight_scheme: WeightScheme,
+key_group! {
+    /// The settings the genome operations read.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct GenomeParams for d {
+        /// Weights are kept to ±this (8, the paper).
+        weight_range: f64 = 8.0; POSITIVE;
+        /// Every new weight (of an initial genome, a new connection, a replaced weight) is
+        /// uniform in ±this (8, the paper's "initialised in that range"; the NEAT reference
+        /// code starts its genomes in ±1); left out, at most `weight_range`.
+        init_range: f64 = weight_range.min(8.0); POSITIVE;
+        /// Per weight, the probability of a uniform perturbation rather than a new value (0.9).
+        perturb_probability: f64 = 0.9; PROBABILITY;
+        /// The perturbation's half-width (2.5, as in the NEAT reference code).
+        perturbation: f64 = 2.5; NON_NEGATIVE;
+        /// Whether add-connection may make recurrent connections (true: the non-Markovian
+        /// double pole needs them).
+        recurrent: bool = true; Choice;
+        /// How a weight mutation treats each weight: `independent` (section 4.1) or
+        /// `reference` (the NEAT reference code's) (independent).
+        weight_scheme: WeightScheme = WeightScheme::Independent; Choice,
+            serde(default, skip_serializing_if = "WeightScheme::is_independent");
+    }
+}
+
+impl GenomeParams {
+    /// Fails unless `init_range` is at most `weight_range`.
+    pub(crate) fn check_ranges(&self, keys: &Keys) -> Result<(), ConfigError> {
+        if self.init_range > self.weight_range {
+            return Err(keys.invalid(
+                "init_range",
+                self.init_range,
+                &format!("at most weight_range = {}", self.weight_range),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// How [`Genome::mutate_weights`] treats the weights of a genome.
@@ -270,7 +302,7 @@ impl Genome {
     pub fn check(&self, inputs: usize, outputs: usize) -> Result<(), GenomeError> {
         for pair in self.nodes.windows(2) {
             if pair[0].id >= pair[1].id {
-                return Err(GenomeError::NodeOrder(pair[1].id));
+                return Err(GenomeError::NodeOrder { node: pair[1].id });
             }
         }
         let expected = (0..inputs)
@@ -297,7 +329,9 @@ impl Genome {
         }
         for pair in self.connections.windows(2) {
             if pair[0].innovation >= pair[1].innovation {
-                return Err(GenomeError::InnovationOrder(pair[1].innovation));
+                return Err(GenomeError::InnovationOrder {
+                    innovation: pair[1].innovation,
+                });
             }
         }
         for c in &self.connections {
@@ -310,10 +344,14 @@ impl Genome {
                 }
             }
             if matches!(self.kind(c.to), Some(NodeKind::Input | NodeKind::Bias)) {
-                return Err(GenomeError::IntoSource(c.innovation));
+                return Err(GenomeError::IntoSource {
+                    innovation: c.innovation,
+                });
             }
             if !c.weight.is_finite() {
-                return Err(GenomeError::Weight(c.innovation));
+                return Err(GenomeError::Weight {
+                    innovation: c.innovation,
+                });
             }
         }
         Ok(())
@@ -631,16 +669,19 @@ pub(crate) mod tests {
         );
         assert_eq!(
             broken(&|g| g.connections[3].innovation = 2),
-            GenomeError::InnovationOrder(2)
+            GenomeError::InnovationOrder { innovation: 2 }
         );
-        assert_eq!(broken(&|g| g.nodes[4].id = 3), GenomeError::NodeOrder(3));
+        assert_eq!(
+            broken(&|g| g.nodes[4].id = 3),
+            GenomeError::NodeOrder { node: 3 }
+        );
         assert_eq!(
             broken(&|g| g.connections[0].to = 1),
-            GenomeError::IntoSource(0)
+            GenomeError::IntoSource { innovation: 0 }
         );
         assert_eq!(
             broken(&|g| g.connections[1].weight = f64::NAN),
-            GenomeError::Weight(1)
+            GenomeError::Weight { innovation: 1 }
         );
         assert!(matches!(
             broken(&|g| g.nodes[3].kind = NodeKind::Input),

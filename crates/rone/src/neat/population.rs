@@ -4,74 +4,82 @@
 //! interspecies mating, and mutation (Stanley & Miikkulainen 2002, sections 3.3 and 4.1);
 //! and, off by default, three details of the NEAT reference code (NEAT 1.2.1): the
 //! stagnation penalty, delta coding and weight-averaging crossover ([`NeatParams`]); its
-//! weight mutation is the genomes' [`WeightScheme`].
+//! weight mutation is the genomes' [`WeightScheme`](super::genome::WeightScheme).
 //!
 //! One generation: [`Neat::population`] is evaluated by the caller (every genome, elites
 //! included, on the current conditions), then [`Neat::tell`] speciates it, shares the
 //! fitness and breeds the next population.
 
-use super::genome::{
-    Genome, GenomeError, GenomeParams, Innovations, Mating, WeightScheme, crossover, distance,
+use super::genome::{Genome, GenomeError, GenomeParams, Innovations, Mating, crossover, distance};
+use crate::key_group;
+use crate::keys::{
+    Count, FINITE, Group, KeyGroup as _, Keys, NON_NEGATIVE, POSITIVE, PROBABILITY, RATE,
 };
 use crate::optim::shaping::{rank_key, ranking};
 use crate::seed::Rng;
+use crate::validate::ConfigError;
 use rand::RngExt as _;
 use serde::{Deserialize, Serialize};
 
-/// NEAT's parameters; the defaults are the paper's section 4.1.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct NeatParams {
-    /// Genomes per generation (150).
-    pub population: usize,
-    /// Compatibility coefficient of excess genes c1 (1.0).
-    pub c1: f64,
-    /// Compatibility coefficient of disjoint genes c2 (1.0).
-    pub c2: f64,
-    /// Compatibility coefficient of the mean weight difference c3 (0.4).
-    pub c3: f64,
-    /// Compatibility threshold δt (3.0).
-    pub threshold: f64,
-    /// A species whose best fitness has not improved for this many generations has no
-    /// offspring, unless it holds the population's best genome (15).
-    pub stagnation: u64,
-    /// The champion of a species with more than this many members is copied unchanged (5).
-    pub elitism_size: usize,
-    /// Parents are drawn from this best fraction of each species (0.2).
-    pub survival: f64,
-    /// Probability that an offspring's weights are mutated (0.8).
-    pub weight_mutation: f64,
-    /// Fraction of offspring made by mutation without crossover (0.25).
-    pub mutation_only: f64,
-    /// Probability that a crossover takes its second parent from another species (0.001).
-    pub interspecies: f64,
-    /// Probability of an add-node mutation (0.03).
-    pub add_node: f64,
-    /// Probability of an add-connection mutation (0.05).
-    pub add_connection: f64,
-    /// The genome operations' settings.
-    #[serde(flatten)]
-    pub genome: GenomeParams,
-    /// The bias unit's constant value (1.0).
-    pub bias_input: f64,
-    /// The factor on the fitness of a species that has stagnated: 0 (the default,
-    /// section 4.1) gives it no offspring unless it holds the population's best genome;
-    /// the NEAT reference code multiplies the fitness of every stagnant species by 0.01
-    /// (its `adjust_fitness`), which shrinks it instead.
-    #[serde(default, skip_serializing_if = "is_off")]
-    pub stagnation_penalty: f64,
-    /// Delta coding (the NEAT reference code's `epoch`): after this many generations
-    /// without a new best fitness in the population, the two species with the best
-    /// genomes get half the offspring each, every one a copy of their champion (one
-    /// exact, the others with their weights mutated, or with probability 0.2 a new
-    /// connection); 0 (the default; section 4.1 has none) never. The reference code
-    /// uses its dropoff age + 5 = 20.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub delta_coding: u64,
-    /// Probability that a crossover averages the weights of matching genes (the NEAT
-    /// reference code's `mate_multipoint_avg_prob`, 0.4 in its experiments); 0 (the
-    /// default; section 3.2) takes each from either parent at random.
-    #[serde(default, skip_serializing_if = "is_off")]
-    pub mate_average: f64,
+key_group! {
+    /// NEAT's parameters; the defaults are the paper's section 4.1.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct NeatParams for d {
+        /// Genomes per generation (150).
+        population: usize = 150; Count(2);
+        /// Compatibility coefficient of excess genes c1 (1.0).
+        c1: f64 = 1.0; NON_NEGATIVE;
+        /// Compatibility coefficient of disjoint genes c2 (1.0).
+        c2: f64 = 1.0; NON_NEGATIVE;
+        /// Compatibility coefficient of the mean weight difference c3 (0.4).
+        c3: f64 = 0.4; NON_NEGATIVE;
+        /// Compatibility threshold δt (3.0).
+        threshold: f64 = 3.0; POSITIVE;
+        /// A species whose best fitness has not improved for this many generations has no
+        /// offspring, unless it holds the population's best genome (15).
+        stagnation: u64 = 15; Count(1);
+        /// The champion of a species with more than this many members is copied unchanged (5).
+        elitism_size: usize = 5; Count(0);
+        /// Parents are drawn from this best fraction of each species (0.2).
+        survival: f64 = 0.2; RATE;
+        /// Probability that an offspring's weights are mutated (0.8).
+        weight_mutation: f64 = 0.8; PROBABILITY;
+        /// Fraction of offspring made by mutation without crossover (0.25).
+        mutation_only: f64 = 0.25; PROBABILITY;
+        /// Probability that a crossover takes its second parent from another species (0.001).
+        interspecies: f64 = 0.001; PROBABILITY;
+        /// Probability of an add-node mutation (0.03).
+        add_node: f64 = 0.03; PROBABILITY;
+        /// Probability of an add-connection mutation (0.05).
+        add_connection: f64 = 0.05; PROBABILITY;
+        /// The genome operations' settings.
+        genome: GenomeParams = unreachable!("a group reads its own keys"); Group, serde(flatten);
+        /// The bias unit's constant value (1.0).
+        bias_input: f64 = 1.0; FINITE;
+        /// The factor on the fitness of a species that has stagnated: 0 (the default,
+        /// section 4.1) gives it no offspring unless it holds the population's best genome;
+        /// the NEAT reference code multiplies the fitness of every stagnant species by 0.01
+        /// (its `adjust_fitness`), which shrinks it instead.
+        stagnation_penalty: f64 = 0.0; PROBABILITY, serde(default, skip_serializing_if = "is_off");
+        /// Delta coding (the NEAT reference code's `epoch`): after this many generations
+        /// without a new best fitness in the population, the two species with the best
+        /// genomes get half the offspring each, every one a copy of their champion (one
+        /// exact, the others with their weights mutated, or with probability 0.2 a new
+        /// connection); 0 (the default; section 4.1 has none) never. The reference code
+        /// uses its dropoff age + 5 = 20.
+        delta_coding: u64 = 0; Count(0), serde(default, skip_serializing_if = "is_zero");
+        /// Probability that a crossover averages the weights of matching genes (the NEAT
+        /// reference code's `mate_multipoint_avg_prob`, 0.4 in its experiments); 0 (the
+        /// default; section 3.2) takes each from either parent at random.
+        mate_average: f64 = 0.0; PROBABILITY, serde(default, skip_serializing_if = "is_off");
+    }
+}
+
+impl NeatParams {
+    /// Fails unless the genomes' `init_range` is at most their `weight_range`.
+    pub(crate) fn check_ranges(&self, keys: &Keys) -> Result<(), ConfigError> {
+        self.genome.check_ranges(keys)
+    }
 }
 
 /// A probability or factor at 0, left out of a run's config.toml (the keys that came
@@ -88,33 +96,7 @@ fn is_zero(value: &u64) -> bool {
 
 impl Default for NeatParams {
     fn default() -> Self {
-        NeatParams {
-            population: 150,
-            c1: 1.0,
-            c2: 1.0,
-            c3: 0.4,
-            threshold: 3.0,
-            stagnation: 15,
-            elitism_size: 5,
-            survival: 0.2,
-            weight_mutation: 0.8,
-            mutation_only: 0.25,
-            interspecies: 0.001,
-            add_node: 0.03,
-            add_connection: 0.05,
-            genome: GenomeParams {
-                weight_range: 8.0,
-                init_range: 8.0,
-                perturb_probability: 0.9,
-                perturbation: 2.5,
-                recurrent: true,
-                weight_scheme: WeightScheme::Independent,
-            },
-            bias_input: 1.0,
-            stagnation_penalty: 0.0,
-            delta_coding: 0,
-            mate_average: 0.0,
-        }
+        Self::with(0, &[])
     }
 }
 
@@ -157,6 +139,11 @@ fn no_record() -> (f64, u64) {
 }
 
 impl Neat {
+    /// What it is and its reference, in one line (as the vector algorithms'
+    /// [`AlgorithmEntry::SUMMARY`](crate::optim::AlgorithmEntry::SUMMARY)).
+    pub const SUMMARY: &'static str = "NEAT: evolving the topology and the weights of \
+        networks, with speciation (Stanley & Miikkulainen, Evolutionary Computation 2002)";
+
     /// A population of initial genomes (inputs and bias wired to the outputs, weights
     /// uniform in ±`weight_range`).
     pub fn new(inputs: usize, outputs: usize, params: NeatParams, rng: &mut Rng) -> Self {

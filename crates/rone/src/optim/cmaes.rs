@@ -22,43 +22,179 @@
 //! eigendecomposition every generation; and a restart of C, the paths and σ when
 //! σ ≥ 10, `Σ|C_ij|/n ≥ 100`, or σ ≥ 5 with `Σ|C_ij|/n ≥ 20`.
 
+use crate::key_group;
+use crate::keys::{Choice, Count, KeyDoc, KeyGroup, Keys, POSITIVE, RATE};
 use crate::optim::linalg::{add_product, identity, product, symmetric_eigen, view, view_mut};
-use crate::optim::restarts::{RestartStateError, Restartable};
+use crate::optim::restarts::{
+    RestartParams, RestartPoint, RestartStateError, RestartStrategy, Restartable, Restarting,
+};
 use crate::optim::shaping::{lab_weights, ranking};
-use crate::optim::{Optimizer, Variant, standard_normal_matrix};
+use crate::optim::{AlgorithmEntry, Centred, MaybeRestarting};
+use crate::optim::{Optimizer, Variant, default_population, standard_normal_matrix};
 use crate::seed::Rng;
+use crate::validate::ConfigError;
 use serde::{Deserialize, Serialize};
 
-/// The static parameters of CMA-ES.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct CmaesParams {
-    /// `textbook` (the tutorial) or `lab` (the paper's lab code, see the module docs).
-    pub variant: Variant,
-    /// Population size λ; default `4 + ⌊3 ln n⌋`.
-    pub population: usize,
-    /// Parents μ, the candidates with positive weights; default ⌊λ/2⌋.
-    pub parents: usize,
-    /// Initial step size σ0; default 0.5 (as in the lab code).
-    pub sigma0: f64,
-    /// Cumulation rate of the step-size path c_σ.
-    pub c_sigma: f64,
-    /// Damping of the step size d_σ.
-    pub d_sigma: f64,
-    /// Cumulation rate of the covariance path c_c.
-    pub c_c: f64,
-    /// Learning rate of the rank-one update c_1.
-    pub c_1: f64,
-    /// Learning rate of the rank-μ update c_μ.
-    pub c_mu: f64,
-    /// Active CMA: the worst candidates get negative weights, equation (53).
-    pub active: bool,
-    /// Generations between eigendecompositions of C.
-    pub eigen_interval: u64,
-    /// Whether the mean m is evaluated with the samples, on the same conditions, to be
-    /// the generation's best when it beats them (the lab code's `evalCenter`); it is
-    /// never told. Default false (the tutorial's CMA-ES evaluates samples only).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub evaluate_centre: bool,
+key_group! {
+    /// The static parameters of CMA-ES. The defaults of the rates are those of
+    /// [`CmaesParams::for_population`].
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct CmaesParams for n {
+        /// `textbook` (the tutorial) or `lab` (the paper's lab code, see the module docs).
+        variant: Variant = Variant::Textbook; Choice;
+        /// Population size λ; default `4 + ⌊3 ln n⌋`.
+        population: usize = default_population(n); Count(2);
+        /// Parents μ, the candidates with positive weights; default ⌊λ/2⌋.
+        parents: usize = population / 2; Count(1);
+        /// Initial step size σ0; default 0.5 (as in the lab code).
+        sigma0: f64 = 0.5; POSITIVE;
+        /// Cumulation rate of the step-size path c_σ.
+        c_sigma: f64 = CmaesParams::for_population(n, variant, population, parents).c_sigma; RATE;
+        /// Damping of the step size d_σ.
+        d_sigma: f64 = CmaesParams::for_population(n, variant, population, parents).d_sigma; POSITIVE;
+        /// Cumulation rate of the covariance path c_c.
+        c_c: f64 = CmaesParams::for_population(n, variant, population, parents).c_c; RATE;
+        /// Learning rate of the rank-one update c_1.
+        c_1: f64 = CmaesParams::for_population(n, variant, population, parents).c_1; RATE;
+        /// Learning rate of the rank-μ update c_μ.
+        c_mu: f64 = CmaesParams::for_population(n, variant, population, parents).c_mu; RATE;
+        /// Active CMA: the worst candidates get negative weights, equation (53); not with
+        /// the lab variant.
+        active: bool = false; Choice;
+        /// Generations between eigendecompositions of C.
+        eigen_interval: u64 =
+            CmaesParams::for_population(n, variant, population, parents).eigen_interval; Count(1);
+        /// Whether the mean m is evaluated with the samples, on the same conditions, to be
+        /// the generation's best when it beats them (the lab code's `evalCenter`); it is
+        /// never told. Default false (the tutorial's CMA-ES evaluates samples only).
+        evaluate_centre: bool = false; Choice, serde(default, skip_serializing_if = "std::ops::Not::not");
+    }
+}
+
+/// The keys of CMA-ES that depend on λ, which each run of a restarting search takes for
+/// its own population.
+const PER_RUN_KEYS: &[&str] = &[
+    "parents",
+    "c_sigma",
+    "d_sigma",
+    "c_c",
+    "c_1",
+    "c_mu",
+    "eigen_interval",
+];
+
+/// The settings of CMA-ES: its parameters (of the first run, with restarts), the initial
+/// mean's range, and the restarts, if any.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CmaesSettings {
+    /// The parameters and the initial mean's range.
+    #[serde(flatten)]
+    pub centred: Centred<CmaesParams>,
+    /// The restarts, if any.
+    #[serde(flatten)]
+    pub restarts: Option<RestartParams>,
+}
+
+impl KeyGroup for CmaesSettings {
+    /// With restarts, the keys that depend on λ may not be set; without, the restart
+    /// keys may not.
+    fn take_keys(keys: &mut Keys) -> Result<Self, ConfigError> {
+        let strategy: RestartStrategy = keys.peek("restarts")?.unwrap_or_default();
+        let restart_keys = RestartParams::key_docs();
+        let restart_keys = restart_keys
+            .iter()
+            .map(|k| k.key)
+            .filter(|&k| k != "restarts");
+        let restarts = if strategy == RestartStrategy::None {
+            if let Some(key) = restart_keys.clone().find(|key| keys.contains(key)) {
+                return Err(keys.invalid(
+                    key,
+                    "set",
+                    "left out without restarts (set algorithm.restarts = \"ipop\" or \"bipop\")",
+                ));
+            }
+            keys.take::<RestartStrategy>("restarts")?;
+            None
+        } else {
+            if let Some(key) = PER_RUN_KEYS.iter().find(|key| keys.contains(key)) {
+                return Err(keys.invalid(
+                    key,
+                    "set",
+                    "left out with restarts: each run takes the default for its own population",
+                ));
+            }
+            Some(RestartParams::take_keys(keys)?)
+        };
+        let centred = Centred::<CmaesParams>::take_keys(keys)?;
+        let params = &centred.params;
+        if params.parents > params.population {
+            return Err(keys.invalid(
+                "parents",
+                params.parents,
+                &format!("at most the population λ = {}", params.population),
+            ));
+        }
+        if params.active && params.variant == Variant::Lab {
+            return Err(keys.invalid(
+                "active",
+                true,
+                "false with variant = \"lab\" (the lab code has no active update)",
+            ));
+        }
+        Ok(CmaesSettings { centred, restarts })
+    }
+
+    fn key_docs() -> Vec<KeyDoc> {
+        let mut docs = Centred::<CmaesParams>::key_docs();
+        docs.extend(RestartParams::key_docs());
+        docs
+    }
+}
+
+impl AlgorithmEntry for Cmaes {
+    const NAME: &'static str = "cmaes";
+    const SUMMARY: &'static str = "CMA-ES, optionally active, with IPOP or BIPOP restarts \
+                                   (Hansen, The CMA Evolution Strategy: A Tutorial, 2016)";
+    type Settings = CmaesSettings;
+    type Search = MaybeRestarting<Cmaes>;
+    const FULL_COVARIANCE: bool = true;
+
+    fn candidates_per_generation(settings: &CmaesSettings) -> usize {
+        let params = &settings.centred.params;
+        params.population + usize::from(params.evaluate_centre)
+    }
+
+    fn search(
+        settings: &CmaesSettings,
+        d: usize,
+        start: Option<&[f64]>,
+        rng: &mut Rng,
+    ) -> MaybeRestarting<Cmaes> {
+        let centred = &settings.centred;
+        let first = Cmaes::new(centred.centre(d, start, rng), centred.params.clone());
+        match &settings.restarts {
+            None => MaybeRestarting::Once(first),
+            Some(restarts) => {
+                let start = match start {
+                    Some(x0) => RestartPoint::Fixed(x0.to_vec()),
+                    None => RestartPoint::Uniform(centred.init_range),
+                };
+                MaybeRestarting::Restarting(Box::new(Restarting::new(
+                    first,
+                    restarts.clone(),
+                    start,
+                )))
+            }
+        }
+    }
+
+    fn unwritten_keys(settings: &CmaesSettings) -> &'static [&'static str] {
+        if settings.restarts.is_some() {
+            PER_RUN_KEYS
+        } else {
+            &[]
+        }
+    }
 }
 
 /// μ_eff = (Σw)²/Σw² of the positive weights.
@@ -88,7 +224,7 @@ fn raw_weights(lambda: usize, mu: usize) -> Vec<f64> {
 impl CmaesParams {
     /// The defaults of `variant` for dimension `n`.
     pub fn defaults(n: usize, variant: Variant) -> Self {
-        let population = 4 + (3.0 * (n as f64).ln()).floor() as usize;
+        let population = default_population(n);
         Self::for_population(n, variant, population, population / 2)
     }
 
@@ -395,6 +531,10 @@ impl Optimizer for Cmaes {
         self.sigma
     }
 
+    fn centre(&self) -> Option<&[f64]> {
+        Some(&self.mean)
+    }
+
     fn extra_candidate(&self) -> Option<Vec<f64>> {
         self.params.evaluate_centre.then(|| self.mean.clone())
     }
@@ -421,7 +561,7 @@ impl Restartable for Cmaes {
         self.params.sigma0
     }
 
-    fn centre(&self) -> &[f64] {
+    fn mean(&self) -> &[f64] {
         &self.mean
     }
 

@@ -7,13 +7,15 @@
 //!
 //! The algorithms, each after one reference cited in its module: [`cmaes`] (CMA-ES),
 //! [`xnes`] (xNES), [`snes`] (sNES), [`sss`] (the stochastic steady state (μ+μ)
-//! strategy) and [`openai_es`] (OpenAI-ES); [`restarts`] restarts CMA-ES with a growing
+//! strategy), [`openai_es`] (OpenAI-ES) and [`pgpe`] (PGPE with ClipUp); [`restarts`] restarts CMA-ES with a growing
 //! population (IPOP, BIPOP). Where the paper's lab code differs from the
 //! reference, the lab's form is a [`Variant`].
 
 pub mod cmaes;
+mod entry;
 pub mod linalg;
 pub mod openai_es;
+pub mod pgpe;
 pub mod restarts;
 pub mod shaping;
 pub mod snes;
@@ -26,9 +28,12 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 pub use cmaes::{Cmaes, CmaesParams};
+pub use entry::{AlgorithmEntry, Centred};
 pub use openai_es::{OpenAiEs, OpenAiEsParams};
+pub use pgpe::{Pgpe, PgpeParams};
 pub use restarts::{
-    Restart, RestartParams, RestartStateError, RestartStrategy, Restarting, Termination,
+    MaybeRestarting, Restart, RestartParams, RestartStateError, RestartStrategy, Restarting,
+    Termination,
 };
 pub use snes::{Snes, SnesParams};
 pub use sss::{Mutation, Sss, SssParams};
@@ -80,6 +85,55 @@ pub trait Optimizer: Send {
     fn restarts(&self) -> &[Restart] {
         &[]
     }
+
+    /// The centre of the search distribution (a mean, OpenAI-ES's and PGPE's centre);
+    /// none for a search that keeps a population instead (SSS), the default.
+    fn centre(&self) -> Option<&[f64]> {
+        None
+    }
+
+    /// The step size of each coordinate, for a separable search (sNES, PGPE); none by
+    /// default.
+    fn step_sizes(&self) -> Option<&[f64]> {
+        None
+    }
+}
+
+/// A boxed optimizer is one (a search state that is boxed for its size, as a restarting
+/// CMA-ES).
+impl<T: Optimizer + ?Sized> Optimizer for Box<T> {
+    fn ask(&mut self, rng: &mut Rng) -> Vec<Vec<f64>> {
+        (**self).ask(rng)
+    }
+
+    fn tell(&mut self, fitness: &[f64]) {
+        (**self).tell(fitness)
+    }
+
+    fn step_size(&self) -> f64 {
+        (**self).step_size()
+    }
+
+    fn extra_candidate(&self) -> Option<Vec<f64>> {
+        (**self).extra_candidate()
+    }
+
+    fn restarts(&self) -> &[Restart] {
+        (**self).restarts()
+    }
+
+    fn centre(&self) -> Option<&[f64]> {
+        (**self).centre()
+    }
+
+    fn step_sizes(&self) -> Option<&[f64]> {
+        (**self).step_sizes()
+    }
+}
+
+/// The default population of the NES and CMA-ES for `d` parameters, `4 + ⌊3 ln d⌋`.
+pub fn default_population(d: usize) -> usize {
+    4 + (3.0 * (d as f64).ln()).floor() as usize
 }
 
 /// Which form of an algorithm to run.
@@ -91,6 +145,18 @@ pub enum Variant {
     Textbook,
     /// The form in the paper's lab code, where it differs; see each algorithm's docs.
     Lab,
+}
+
+impl From<Variant> for toml::Value {
+    fn from(variant: Variant) -> Self {
+        toml::Value::String(
+            match variant {
+                Variant::Textbook => "textbook",
+                Variant::Lab => "lab",
+            }
+            .into(),
+        )
+    }
 }
 
 /// `columns` standard-normal vectors of length `rows`, as a column-major matrix.

@@ -14,44 +14,56 @@
 //! `evaluate_centre = false` to save those episodes and post-evaluate the best sample
 //! only (as in its later evorobotpy2).
 
+use crate::key_group;
+use crate::keys::{Choice, Count, DECAY, KeyGroup as _, NON_NEGATIVE, POSITIVE};
 use crate::optim::shaping::centred_ranks;
+use crate::optim::{AlgorithmEntry, Centred};
 use crate::optim::{Optimizer, standard_normal_matrix};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
-/// The static parameters of OpenAI-ES.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct OpenAiEsParams {
-    /// Mirrored pairs per generation (`sampleSize`); default 20, so λ = 40.
-    pub samples: usize,
-    /// The noise standard deviation σ (`noiseStdDev`); default 0.02.
-    pub noise_std: f64,
-    /// Adam's step size α; default 0.01.
-    pub step: f64,
-    /// Adam's β₁; default 0.9.
-    pub beta1: f64,
-    /// Adam's β₂; default 0.999.
-    pub beta2: f64,
-    /// Adam's ε; default 1e-8.
-    pub epsilon: f64,
-    /// Weight decay; default 0 (off); the lab's value when on is 0.005.
-    pub weight_decay: f64,
-    /// Whether the centre is evaluated each generation; default true.
-    pub evaluate_centre: bool,
+key_group! {
+    /// The static parameters of OpenAI-ES.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct OpenAiEsParams for d {
+        /// Mirrored pairs per generation (`sampleSize`); default 20, so λ = 40.
+        samples: usize = 20; Count(1);
+        /// The noise standard deviation σ (`noiseStdDev`); default 0.02.
+        noise_std: f64 = 0.02; POSITIVE;
+        /// Adam's step size α; default 0.01.
+        step: f64 = 0.01; POSITIVE;
+        /// Adam's β₁; default 0.9.
+        beta1: f64 = 0.9; DECAY;
+        /// Adam's β₂; default 0.999.
+        beta2: f64 = 0.999; DECAY;
+        /// Adam's ε; default 1e-8.
+        epsilon: f64 = 1e-8; POSITIVE;
+        /// Weight decay; default 0 (off); the lab's value when on is 0.005.
+        weight_decay: f64 = 0.0; NON_NEGATIVE;
+        /// Whether the centre is evaluated each generation; default true.
+        evaluate_centre: bool = true; Choice;
+    }
 }
 
 impl Default for OpenAiEsParams {
     fn default() -> Self {
-        OpenAiEsParams {
-            samples: 20,
-            noise_std: 0.02,
-            step: 0.01,
-            beta1: 0.9,
-            beta2: 0.999,
-            epsilon: 1e-8,
-            weight_decay: 0.0,
-            evaluate_centre: true,
-        }
+        Self::with(1, &[])
+    }
+}
+
+impl AlgorithmEntry for OpenAiEs {
+    const NAME: &'static str = "openai-es";
+    const SUMMARY: &'static str = "OpenAI-ES: mirrored sampling, centred ranks and Adam \
+                                   (Salimans et al., arXiv:1703.03864, 2017)";
+    type Settings = Centred<OpenAiEsParams>;
+    type Search = Self;
+
+    fn candidates_per_generation(settings: &Self::Settings) -> usize {
+        2 * settings.params.samples + usize::from(settings.params.evaluate_centre)
+    }
+
+    fn search(settings: &Self::Settings, d: usize, start: Option<&[f64]>, rng: &mut Rng) -> Self {
+        settings.search(d, start, rng, OpenAiEs::new)
     }
 }
 
@@ -144,6 +156,10 @@ impl Optimizer for OpenAiEs {
     /// The noise standard deviation σ, which OpenAI-ES does not adapt.
     fn step_size(&self) -> f64 {
         self.params.noise_std
+    }
+
+    fn centre(&self) -> Option<&[f64]> {
+        Some(&self.centre)
     }
 
     fn extra_candidate(&self) -> Option<Vec<f64>> {

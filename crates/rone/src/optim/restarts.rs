@@ -44,6 +44,8 @@
 //! | `tol_stagnation` (120 + 30n/λ) | over the last max(this, 20% of the generations) generations, at most 20,000, the median of the most recent 30% of the best and of the median fitness is no better than the median of the oldest 30% |
 //! | `max_generations` (100 + ⌊150(n+3)²/√λ⌋) | the run has lasted this many generations |
 
+use crate::key_group;
+use crate::keys::{Choice, Count, Group, KeyGroup as _, NON_NEGATIVE, Number};
 use crate::optim::Optimizer;
 use crate::seed::Rng;
 use rand::RngExt as _;
@@ -64,46 +66,37 @@ pub enum RestartStrategy {
     Bipop,
 }
 
-/// The termination criteria of one run within a restarting search (module docs).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Termination {
-    /// TolFun.
-    pub tol_fun: f64,
-    /// TolFunHist.
-    pub tol_fun_hist: f64,
-    /// TolX.
-    pub tol_x: f64,
-    /// TolUpSigma.
-    pub tol_up_sigma: f64,
-    /// ConditionCov: the largest condition number of C.
-    pub tol_condition_cov: f64,
-    /// Stagnation's shortest history, in generations; default 120 + 30n/λ for each
-    /// run's λ; 0 turns it off.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub tol_stagnation: Option<u64>,
-    /// The most generations a run lasts; default 100 + ⌊150(n+3)²/√λ⌋ for each run's λ.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_generations: Option<u64>,
-    /// NoEffectAxis.
-    pub no_effect_axis: bool,
-    /// NoEffectCoord.
-    pub no_effect_coord: bool,
+key_group! {
+    /// The termination criteria of one run within a restarting search (module docs);
+    /// the defaults are pycma's.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct Termination for n {
+        /// TolFun (1e-11; 0 turns a tolerance off).
+        tol_fun: f64 = 1e-11; NON_NEGATIVE;
+        /// TolFunHist (1e-12).
+        tol_fun_hist: f64 = 1e-12; NON_NEGATIVE;
+        /// TolX (1e-11).
+        tol_x: f64 = 1e-11; NON_NEGATIVE;
+        /// TolUpSigma (1e20).
+        tol_up_sigma: f64 = 1e20; NON_NEGATIVE;
+        /// ConditionCov: the largest condition number of C (1e14).
+        tol_condition_cov: f64 = 1e14; NON_NEGATIVE;
+        /// Stagnation's shortest history, in generations; default 120 + 30n/λ for each
+        /// run's λ; 0 turns it off.
+        tol_stagnation: Option<u64> = None; Count(0), serde(default, skip_serializing_if = "Option::is_none");
+        /// The most generations a run lasts; default 100 + ⌊150(n+3)²/√λ⌋ for each run's λ.
+        max_generations: Option<u64> = None; Count(1), serde(default, skip_serializing_if = "Option::is_none");
+        /// NoEffectAxis (true).
+        no_effect_axis: bool = true; Choice;
+        /// NoEffectCoord (true).
+        no_effect_coord: bool = true; Choice;
+    }
 }
 
 impl Default for Termination {
     /// pycma's defaults.
     fn default() -> Self {
-        Termination {
-            tol_fun: 1e-11,
-            tol_fun_hist: 1e-12,
-            tol_x: 1e-11,
-            tol_up_sigma: 1e20,
-            tol_condition_cov: 1e14,
-            tol_stagnation: None,
-            max_generations: None,
-            no_effect_axis: true,
-            no_effect_coord: true,
-        }
+        Self::with(1, &[])
     }
 }
 
@@ -122,31 +115,38 @@ impl Termination {
     }
 }
 
-/// The restart settings of a search.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RestartParams {
-    /// IPOP or BIPOP.
-    pub restarts: RestartStrategy,
-    /// The most large-population restarts (pycma's default, 9).
-    pub max_restarts: u64,
-    /// The factor q by which a large restart multiplies the population (2).
-    pub population_increase: f64,
-    /// What ends a run.
-    #[serde(flatten)]
-    pub termination: Termination,
+key_group! {
+    /// The restart settings of a search.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct RestartParams for n {
+        /// Restarts when a termination criterion ends a run: `none` (the default, the
+        /// paper's), `ipop` or `bipop`. With restarts, the keys that depend on λ
+        /// (`parents`, `c_sigma`, `d_sigma`, `c_c`, `c_1`, `c_mu`, `eigen_interval`) take
+        /// each run's defaults and may not be set.
+        restarts: RestartStrategy = RestartStrategy::None; Choice;
+        /// The most large-population restarts (pycma's default, 9); with restarts only, as
+        /// the keys below.
+        max_restarts: u64 = 9; Count(0);
+        /// The factor q by which a large restart multiplies the population (2, Auger &
+        /// Hansen 2005).
+        population_increase: f64 = 2.0; AT_LEAST_ONE;
+        /// What ends a run.
+        termination: Termination = unreachable!("a group reads its own keys"); Group, serde(flatten);
+    }
 }
+
+/// A factor ≥ 1.
+const AT_LEAST_ONE: Number = Number::new((1.0, f64::INFINITY), (true, false));
 
 impl RestartParams {
     /// The references' settings for `restarts`: at most 9 large-population restarts
     /// (pycma's `restarts = 9`), the population doubled at each (Auger & Hansen 2005), and
     /// every criterion at its default.
     pub fn defaults(restarts: RestartStrategy) -> Self {
-        RestartParams {
-            restarts,
-            max_restarts: 9,
-            population_increase: 2.0,
-            termination: Termination::default(),
-        }
+        Self::with(
+            1,
+            &[("restarts", toml::Value::try_from(restarts).expect("a name"))],
+        )
     }
 }
 
@@ -183,8 +183,8 @@ pub trait Restartable: Optimizer + Clone {
     fn population(&self) -> usize;
     /// σ₀ of this search.
     fn initial_step_size(&self) -> f64;
-    /// The centre m.
-    fn centre(&self) -> &[f64];
+    /// The mean m.
+    fn mean(&self) -> &[f64];
     /// The square roots of the eigenvalues of C (the shape, σ apart).
     fn axis_lengths(&self) -> &[f64];
     /// The unit eigenvector of C for [`Restartable::axis_lengths`]`[i]`.
@@ -305,7 +305,7 @@ impl Watch {
         criteria: &Termination,
         generation_limit: u64,
     ) -> Option<Stop> {
-        let n = search.centre().len();
+        let n = search.mean().len();
         let lambda = search.population();
         self.generations += 1;
         let best = fitness
@@ -327,7 +327,7 @@ impl Watch {
         }
 
         let sigma = search.step_size();
-        let mean = search.centre();
+        let mean = search.mean();
         let deviations = search.coordinate_deviations();
         let lengths = search.axis_lengths();
         let history_range = range(self.recent_best.iter().copied());
@@ -409,6 +409,16 @@ impl Watch {
     }
 }
 
+/// The search an algorithm that may restart starts: the optimizer alone, or in its
+/// restart strategy.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MaybeRestarting<O> {
+    /// One run, never restarted.
+    Once(O),
+    /// Restarted by a strategy.
+    Restarting(Box<Restarting<O>>),
+}
+
 /// A search that restarts when a criterion ends its run (module docs); it serialises,
 /// so a checkpoint holds the schedule and the criteria's histories too.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -451,7 +461,7 @@ pub struct Restarting<O> {
 impl<O: Restartable> Restarting<O> {
     /// The search `first` (its first run), restarted as `params` says from `start`.
     pub fn new(first: O, params: RestartParams, start: RestartPoint) -> Self {
-        let n = first.centre().len();
+        let n = first.mean().len();
         let population = first.population();
         Restarting {
             generation_limit: params.termination.generation_limit(n, population),
@@ -480,7 +490,7 @@ impl<O: Restartable> Restarting<O> {
         if self.params != fresh.params || self.first_population != fresh.first_population {
             return Err(RestartStateError::Settings);
         }
-        let n = fresh.search.centre().len();
+        let n = fresh.search.mean().len();
         let start_fits = match &self.start {
             RestartPoint::Fixed(x0) => x0.len() == n,
             RestartPoint::Uniform(_) => true,
@@ -505,7 +515,7 @@ impl<O: Restartable> Restarting<O> {
         let small = self.params.restarts == RestartStrategy::Bipop
             && self.small_evaluations < self.large_evaluations.max(1);
         let q = self.params.population_increase;
-        let n = self.search.centre().len();
+        let n = self.search.mean().len();
         let lambda0 = self.first_population as f64;
         let (regime, population, sigma0) = if small {
             let u1: f64 = rng.random();
@@ -581,6 +591,10 @@ impl<O: Restartable> Optimizer for Restarting<O> {
     fn restarts(&self) -> &[Restart] {
         &self.restarts
     }
+
+    fn centre(&self) -> Option<&[f64]> {
+        Some(self.search.mean())
+    }
 }
 
 #[cfg(test)]
@@ -644,7 +658,7 @@ mod tests {
         fn initial_step_size(&self) -> f64 {
             self.sigma0
         }
-        fn centre(&self) -> &[f64] {
+        fn mean(&self) -> &[f64] {
             &self.mean
         }
         fn axis_lengths(&self) -> &[f64] {

@@ -11,37 +11,51 @@
 //! step without σ, `μ ← μ + η_μ Σ w_k s_k`. Its σ learning rate, `0.6(3 + ln d)/(3√d)`,
 //! equals Table 1's.
 
+use crate::key_group;
+use crate::keys::{Choice, Count, KeyGroup as _, POSITIVE};
 use crate::optim::shaping::{lab_linear_weights, nes_utilities, ranking};
-use crate::optim::{Optimizer, Variant, standard_normal_matrix};
+use crate::optim::{AlgorithmEntry, Centred};
+use crate::optim::{Optimizer, Variant, default_population, standard_normal_matrix};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
-/// The static parameters of sNES.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SnesParams {
-    /// `textbook` (Algorithm 6) or `lab` (the paper's lab code, see the module docs).
-    pub variant: Variant,
-    /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
-    pub population: usize,
-    /// Learning rate of the mean η_μ; default 1.
-    pub eta_mu: f64,
-    /// Learning rate of the step sizes η_σ; default `(3 + ln d)/(5√d)` (Table 1).
-    pub eta_sigma: f64,
-    /// Initial step size of every coordinate; default 1.
-    pub sigma0: f64,
+key_group! {
+    /// The static parameters of sNES.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct SnesParams for d {
+        /// `textbook` (Algorithm 6) or `lab` (the paper's lab code, see the module docs).
+        variant: Variant = Variant::Textbook; Choice;
+        /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
+        population: usize = default_population(d); Count(2);
+        /// Learning rate of the mean η_μ; default 1.
+        eta_mu: f64 = 1.0; POSITIVE;
+        /// Learning rate of the step sizes η_σ; default `(3 + ln d)/(5√d)` (Table 1).
+        eta_sigma: f64 = (3.0 + (d as f64).ln()) / (5.0 * (d as f64).sqrt()); POSITIVE;
+        /// Initial step size of every coordinate; default 1.
+        sigma0: f64 = 1.0; POSITIVE;
+    }
 }
 
 impl SnesParams {
     /// The defaults of `variant` for dimension `d` (the same for both variants).
     pub fn defaults(d: usize, variant: Variant) -> Self {
-        let dim = d as f64;
-        SnesParams {
-            variant,
-            population: 4 + (3.0 * dim.ln()).floor() as usize,
-            eta_mu: 1.0,
-            eta_sigma: (3.0 + dim.ln()) / (5.0 * dim.sqrt()),
-            sigma0: 1.0,
-        }
+        Self::with(d, &[("variant", variant.into())])
+    }
+}
+
+impl AlgorithmEntry for Snes {
+    const NAME: &'static str = "snes";
+    const SUMMARY: &'static str = "sNES, the separable natural evolution strategy \
+                                   (Wierstra et al., JMLR 2014, Algorithm 6)";
+    type Settings = Centred<SnesParams>;
+    type Search = Self;
+
+    fn candidates_per_generation(settings: &Self::Settings) -> usize {
+        settings.params.population
+    }
+
+    fn search(settings: &Self::Settings, d: usize, start: Option<&[f64]>, rng: &mut Rng) -> Self {
+        settings.search(d, start, rng, Snes::new)
     }
 }
 
@@ -126,6 +140,14 @@ impl Optimizer for Snes {
 
     fn step_size(&self) -> f64 {
         self.sigma.iter().sum::<f64>() / self.sigma.len() as f64
+    }
+
+    fn centre(&self) -> Option<&[f64]> {
+        Some(&self.mean)
+    }
+
+    fn step_sizes(&self) -> Option<&[f64]> {
+        Some(&self.sigma)
     }
 }
 

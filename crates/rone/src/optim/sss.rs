@@ -14,6 +14,9 @@
 //! [−`weight_range`, `weight_range`]. With `fitness_noise` = ν > 0 each score becomes
 //! `f + f·U(−ν, ν)` before selection (the "stochastic" of the name).
 
+use crate::key_group;
+use crate::keys::{Choice, Count, KeyGroup as _, NON_NEGATIVE, POSITIVE, PROBABILITY};
+use crate::optim::AlgorithmEntry;
 use crate::optim::Optimizer;
 use crate::optim::shaping::rank_key;
 use crate::seed::Rng;
@@ -32,35 +35,51 @@ pub enum Mutation {
     Gaussian,
 }
 
-/// The static parameters of SSS.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SssParams {
-    /// μ, parents (and offspring) per generation; default 20.
-    pub parents: usize,
-    /// Probability that a gene mutates; default 0.03.
-    pub mutation_rate: f64,
-    /// Probability that a mutated gene is replaced rather than perturbed; default 0.5.
-    pub replace_probability: f64,
-    /// The perturbation's distribution; default uniform.
-    pub perturbation: Mutation,
-    /// The perturbation's half-width (uniform) or standard deviation (Gaussian); 0.1.
-    pub perturbation_size: f64,
-    /// Genes are initialised in and bounded to ±this; default 8 (the paper).
-    pub weight_range: f64,
-    /// Relative fitness noise ν; default 0 (off).
-    pub fitness_noise: f64,
+key_group! {
+    /// The static parameters of SSS.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct SssParams for d {
+        /// μ, parents (and offspring) per generation; default 20.
+        parents: usize = 20; Count(1);
+        /// Probability that a gene mutates; default 0.03.
+        mutation_rate: f64 = 0.03; PROBABILITY;
+        /// Probability that a mutated gene is replaced rather than perturbed; default 0.5.
+        replace_probability: f64 = 0.5; PROBABILITY;
+        /// The perturbation's distribution, `uniform` or `gaussian`; default uniform.
+        perturbation: Mutation = Mutation::Uniform; Choice;
+        /// The perturbation's half-width (uniform) or standard deviation (Gaussian); 0.1.
+        perturbation_size: f64 = 0.1; NON_NEGATIVE;
+        /// Genes are initialised in and bounded to ±this; default 8 (the paper).
+        weight_range: f64 = 8.0; POSITIVE;
+        /// Relative fitness noise ν; default 0 (off).
+        fitness_noise: f64 = 0.0; NON_NEGATIVE;
+    }
 }
 
 impl Default for SssParams {
     fn default() -> Self {
-        SssParams {
-            parents: 20,
-            mutation_rate: 0.03,
-            replace_probability: 0.5,
-            perturbation: Mutation::Uniform,
-            perturbation_size: 0.1,
-            weight_range: 8.0,
-            fitness_noise: 0.0,
+        Self::with(1, &[])
+    }
+}
+
+impl AlgorithmEntry for Sss {
+    const NAME: &'static str = "sss";
+    const SUMMARY: &'static str = "the stochastic steady state (μ+μ) strategy \
+                                   (Pagliuca, Milano & Nolfi, PLoS ONE 2018)";
+    type Settings = SssParams;
+    type Search = Self;
+
+    fn candidates_per_generation(settings: &Self::Settings) -> usize {
+        2 * settings.parents
+    }
+
+    /// Every parent starts at `start`, or uniform in ±`weight_range`.
+    fn search(settings: &Self::Settings, d: usize, start: Option<&[f64]>, rng: &mut Rng) -> Self {
+        match start {
+            Some(start) => {
+                Sss::from_parents(vec![start.to_vec(); settings.parents], settings.clone())
+            }
+            None => Sss::new(d, settings.clone(), rng),
         }
     }
 }

@@ -21,46 +21,65 @@
 //! exactly into this module's σ line [A5.13] and an additive step on log B, with
 //! η_σ = η_B = 2η = min(1/d, 1/4); that is how it is computed here.
 
+use crate::key_group;
+use crate::keys::{Choice, Count, KeyGroup as _, POSITIVE};
 use crate::optim::linalg::{identity, product, symmetric_expm, times_expm_low_rank, view};
 use crate::optim::shaping::{lab_weights, nes_utilities, ranking};
-use crate::optim::{Optimizer, Variant, standard_normal_matrix};
+use crate::optim::{AlgorithmEntry, Centred};
+use crate::optim::{Optimizer, Variant, default_population, standard_normal_matrix};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
-/// The static parameters of xNES.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct XnesParams {
-    /// `textbook` (Algorithm 5) or `lab` (the paper's lab code, see the module docs).
-    pub variant: Variant,
-    /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
-    pub population: usize,
-    /// Learning rate of the mean η_μ; default 1 (Table 1).
-    pub eta_mu: f64,
-    /// Learning rate of the step size η_σ; default `3(3 + ln d)/(5 d √d)` (Table 1), or
-    /// `min(1/d, 1/4)` for the lab variant.
-    pub eta_sigma: f64,
-    /// Learning rate of the shape η_B; default the same as η_σ.
-    pub eta_b: f64,
-    /// Initial step size σ; default 1 (the paper: "the step-size can be set to 1.0").
-    pub sigma0: f64,
+key_group! {
+    /// The static parameters of xNES.
+    #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct XnesParams for d {
+        /// `textbook` (Algorithm 5) or `lab` (the paper's lab code, see the module docs).
+        variant: Variant = Variant::Textbook; Choice;
+        /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
+        population: usize = default_population(d); Count(2);
+        /// Learning rate of the mean η_μ; default 1 (Table 1).
+        eta_mu: f64 = 1.0; POSITIVE;
+        /// Learning rate of the step size η_σ; default `3(3 + ln d)/(5 d √d)` (Table 1), or
+        /// `min(1/d, 1/4)` for the lab variant.
+        eta_sigma: f64 = default_eta(d, variant); POSITIVE;
+        /// Learning rate of the shape η_B; default the same as η_σ's.
+        eta_b: f64 = default_eta(d, variant); POSITIVE;
+        /// Initial step size σ; default 1 (the paper: "the step-size can be set to 1.0").
+        sigma0: f64 = 1.0; POSITIVE;
+    }
+}
+
+/// The default η_σ and η_B of `variant` for dimension `d`.
+fn default_eta(d: usize, variant: Variant) -> f64 {
+    let dim = d as f64;
+    match variant {
+        Variant::Textbook => 3.0 * (3.0 + dim.ln()) / (5.0 * dim * dim.sqrt()),
+        Variant::Lab => (1.0 / dim).min(0.25),
+    }
 }
 
 impl XnesParams {
     /// The defaults of `variant` for dimension `d`.
     pub fn defaults(d: usize, variant: Variant) -> Self {
-        let dim = d as f64;
-        let eta = match variant {
-            Variant::Textbook => 3.0 * (3.0 + dim.ln()) / (5.0 * dim * dim.sqrt()),
-            Variant::Lab => (1.0 / dim).min(0.25),
-        };
-        XnesParams {
-            variant,
-            population: 4 + (3.0 * dim.ln()).floor() as usize,
-            eta_mu: 1.0,
-            eta_sigma: eta,
-            eta_b: eta,
-            sigma0: 1.0,
-        }
+        Self::with(d, &[("variant", variant.into())])
+    }
+}
+
+impl AlgorithmEntry for Xnes {
+    const NAME: &'static str = "xnes";
+    const SUMMARY: &'static str = "xNES, the exponential natural evolution strategy \
+                                   (Wierstra et al., JMLR 2014, Algorithm 5)";
+    type Settings = Centred<XnesParams>;
+    type Search = Self;
+    const FULL_COVARIANCE: bool = true;
+
+    fn candidates_per_generation(settings: &Self::Settings) -> usize {
+        settings.params.population
+    }
+
+    fn search(settings: &Self::Settings, d: usize, start: Option<&[f64]>, rng: &mut Rng) -> Self {
+        settings.search(d, start, rng, Xnes::new)
     }
 }
 
@@ -225,6 +244,10 @@ impl Optimizer for Xnes {
 
     fn step_size(&self) -> f64 {
         self.sigma
+    }
+
+    fn centre(&self) -> Option<&[f64]> {
+        Some(&self.mean)
     }
 }
 

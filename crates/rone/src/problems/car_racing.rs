@@ -41,7 +41,8 @@
 //! `RONE_TORCS_LIBDIR`, `RONE_TORCS_DATADIR` and `RONE_TORCS_MODULE`).
 
 use crate::body::ControllerBody;
-use crate::problems::{Candidate, EpisodeError, Problem};
+use crate::net::Controller;
+use crate::problems::{Candidate, EpisodeError, NoReplay, Problem, ProblemSection};
 use crate::validate::InvalidKey;
 use crate::variation::{Conditions, Parameter, VariationSpace};
 use serde::{Deserialize, Serialize};
@@ -144,9 +145,20 @@ impl Default for CarRacingConfig {
     }
 }
 
-impl CarRacingConfig {
+impl ProblemSection for CarRacingConfig {
+    const NAME: &'static str = "car-racing";
+    type Problem = CarRacing;
+
+    fn build(&self) -> CarRacing {
+        CarRacing::new(self)
+    }
+
+    fn defaults(&self) -> Option<Self> {
+        Some(Self::default())
+    }
+
     /// The first key with an invalid value.
-    pub fn validate(&self) -> Result<(), InvalidKey> {
+    fn validate(&self) -> Result<(), InvalidKey> {
         if self.episode_steps == 0 {
             return Err(InvalidKey::new(
                 "episode_steps",
@@ -267,7 +279,7 @@ pub fn fitness(record: &EpisodeRecord, steps: u64, penalty: OffTrackPenalty) -> 
 
 /// Why TORCS cannot be used here.
 fn not_usable(message: String) -> EpisodeError {
-    EpisodeError(message)
+    EpisodeError::new(message)
 }
 
 /// A TORCS 1.3.7 installation with the rone module.
@@ -405,7 +417,7 @@ impl Torcs {
         timeout: Duration,
     ) -> Result<EpisodeRecord, EpisodeError> {
         if !(0.0..TRACK_LENGTH).contains(&spec.start) {
-            return Err(EpisodeError(format!(
+            return Err(EpisodeError::new(format!(
                 "start position {} m is outside the track, [0, {TRACK_LENGTH}) m (TORCS hangs on it)",
                 spec.start
             )));
@@ -413,7 +425,7 @@ impl Torcs {
         match self.attempt(spec, timeout) {
             Ok(record) => Ok(record),
             Err(first) => self.attempt(spec, timeout).map_err(|second| {
-                EpisodeError(format!(
+                EpisodeError::new(format!(
                     "the episode from {} m failed twice: {first}; then: {second}",
                     spec.start
                 ))
@@ -714,6 +726,16 @@ impl Problem for CarRacing {
     fn check(&self) -> Result<(), EpisodeError> {
         self.torcs().map(|_| ())
     }
+
+    fn replay<'c>(
+        &self,
+        _: &dyn Fn() -> Box<dyn Controller + 'c>,
+        _: &Conditions,
+    ) -> Result<serde_json::Value, NoReplay> {
+        Err(NoReplay {
+            reason: "for car racing, rone torcs trace draws a lap",
+        })
+    }
 }
 
 /// One baseline episode: its record and fitness.
@@ -769,7 +791,7 @@ impl CarRacing {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .build()
-            .map_err(|e| EpisodeError(format!("cannot start {threads} threads: {e}")))?;
+            .map_err(|e| EpisodeError::new(format!("cannot start {threads} threads: {e}")))?;
         pool.install(|| specs.par_iter().map(|spec| self.run(spec)).collect())
     }
 
@@ -910,7 +932,7 @@ mod tests {
         for start in [TRACK_LENGTH, -1.0, 5000.0, f64::NAN] {
             let spec = problem.spec(Driver::Inferno, None, start);
             let e = torcs.episode(&spec, Duration::from_secs(1)).unwrap_err();
-            assert!(e.0.contains("outside the track"), "{e}");
+            assert!(e.why.contains("outside the track"), "{e}");
         }
         let e = torcs.findings();
         assert!(e.iter().all(|f| f.problem.is_some()));

@@ -9,7 +9,8 @@
 //! experiment or controller stop, before any episode, with an error that says where
 //! its episodes run.
 
-use super::{Candidate, EpisodeError, Problem};
+use super::{Candidate, EpisodeError, NoReplay, Problem, ProblemSection};
+use crate::net::Controller;
 use crate::validate::InvalidKey;
 use crate::variation::{Conditions, Parameter, VariationSpace};
 use serde::{Deserialize, Serialize};
@@ -33,9 +34,21 @@ pub struct ExternalConfig {
 /// The most values a controller of an external problem observes or sets.
 const MAX_SIZE: u64 = 1 << 20;
 
-impl ExternalConfig {
+impl ProblemSection for ExternalConfig {
+    const NAME: &'static str = "external";
+    type Problem = External;
+
+    fn build(&self) -> External {
+        External::new(self)
+    }
+
+    /// None: every key of an external problem is its own.
+    fn defaults(&self) -> Option<Self> {
+        None
+    }
+
     /// Checks every value.
-    pub fn validate(&self) -> Result<(), InvalidKey> {
+    fn validate(&self) -> Result<(), InvalidKey> {
         if self.environment.trim().is_empty() {
             return Err(InvalidKey::new(
                 "environment",
@@ -105,7 +118,7 @@ impl External {
 
     /// The error of running one of its episodes here.
     fn elsewhere(&self) -> EpisodeError {
-        EpisodeError(format!(
+        EpisodeError::new(format!(
             "problem.name = \"external\" ({}): its episodes run where the environment is, \
              in Python through rone.evolve, not in rone itself",
             self.environment
@@ -132,5 +145,16 @@ impl Problem for External {
 
     fn check(&self) -> Result<(), EpisodeError> {
         Err(self.elsewhere())
+    }
+
+    fn replay<'c>(
+        &self,
+        _: &dyn Fn() -> Box<dyn Controller + 'c>,
+        _: &Conditions,
+    ) -> Result<serde_json::Value, NoReplay> {
+        Err(NoReplay {
+            reason: "its environment is outside rone (problem.name = \"external\"); \
+                     replay it where it runs, in Python",
+        })
     }
 }

@@ -92,10 +92,11 @@ fn a_dpnv_solution_passes_both_tests_and_counts_whole_generations() {
     let report = Classic::new(Task::Dpnv, &algorithm, &controller, 10, 0, 5_000, "test")
         .unwrap()
         .run();
-    let rone::config::AlgorithmConfig::Cmaes(cmaes) = &report.algorithm else {
-        panic!("{:?}", report.algorithm)
-    };
-    let lambda = cmaes.population.unwrap() as u64;
+    let lambda = report
+        .algorithm
+        .get("population")
+        .and_then(toml::Value::as_integer)
+        .unwrap_or_else(|| panic!("{:?}", report.algorithm)) as u64;
     assert!(report.solved >= 1, "{report:?}");
     for run in &report.runs {
         match run.evaluations {

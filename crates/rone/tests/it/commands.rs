@@ -54,7 +54,10 @@ fn a_new_run_is_prepared_from_a_file_or_the_default_with_its_overrides() {
     assert!(out.is_dir() && !prepared.resume);
     // The folder exists now: refused, and left as it is.
     let e = prepare(start, &[]).unwrap_err();
-    assert!(matches!(e, RunError::Folder(FolderError::Exists(_))), "{e}");
+    assert!(
+        matches!(e, RunError::Folder(FolderError::Exists { .. })),
+        "{e}"
+    );
     // The embedded default, and a bad override named with its origin.
     let out = dir.path().join("b");
     let default = Start::New {
@@ -136,7 +139,7 @@ fn a_run_to_resume_must_be_a_run_and_a_finished_one_is_left_alone() {
     let dir = tempfile::tempdir().unwrap();
     let e = prepare(Start::Resume(dir.path()), &[]).unwrap_err();
     assert!(
-        matches!(e, RunError::Folder(FolderError::NotRunFolder(_))),
+        matches!(e, RunError::Folder(FolderError::NotRunFolder { .. })),
         "{e}"
     );
     let run = dir.path().join("run");
@@ -191,7 +194,7 @@ fn a_saved_controller_is_evaluated_on_the_conditions_of_its_seed() {
     for episodes in [0, 10_000_000_000] {
         assert!(matches!(
             evaluate(&best, episodes, 5, 1, false),
-            Err(ControllerEvaluationError::Episodes(n)) if n == episodes
+            Err(ControllerEvaluationError::Episodes { episodes: n }) if n == episodes
         ));
     }
     let e = evaluate(&run.join("summary.json"), 10, 0, 1, false)

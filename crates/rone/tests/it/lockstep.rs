@@ -13,7 +13,7 @@ use rone::lanes::{Isa, Kernel, Lanes, Mask, Simd};
 use rone::net::lockstep::LaneController;
 use rone::net::{Activation, Controller, NetworkKind, NetworkSpec};
 use rone::problems::double_pole::{DoublePole, DoublePoleConfig, DoublePoleVariant, State};
-use rone::problems::{Candidate, EpisodeError, Problem};
+use rone::problems::{Candidate, EpisodeError, Problem, ProblemSection as _};
 use rone::run::Run;
 use rone::search::{Encoding, Genotype};
 use rone::seed::stream;

@@ -1,17 +1,13 @@
-//! The conformance suite every optimizer passes, the lab variants included: ask returns
-//! λ candidates of the right dimension; the same seed gives the same run; a search
-//! serialised mid-way and restored continues identically; and it makes progress on the
-//! sphere within a small budget.
+//! The conformance suite every algorithm of rone's list passes, as the run holds it (an
+//! [`AnySearch`] built from its `[algorithm]` keys), its variants included: ask returns
+//! λ candidates of the right dimension (with the extra one, as many as the run budgets);
+//! the same seed gives the same run; a search serialised mid-way and restored continues
+//! identically; and it makes progress on the sphere within a small budget.
 
-use rone::config::AlgorithmConfig;
+use rone::config::{Algorithm, AlgorithmConfig};
 use rone::functions::Function;
-use rone::optim::{
-    Cmaes, CmaesParams, OpenAiEs, OpenAiEsParams, Optimizer, Snes, SnesParams, Sss, SssParams,
-    Variant, Xnes, XnesParams,
-};
+use rone::search::{AnySearch, Genotype, Search};
 use rone::seed::stream;
-use serde::Serialize;
-use serde::de::DeserializeOwned;
 
 const D: usize = 8;
 
@@ -25,29 +21,39 @@ fn sphere(population: &[Vec<f64>]) -> Vec<f64> {
 /// Runs `generations` of ask/tell on the sphere from seed `seed`, returning every
 /// population asked for.
 fn trace(
-    optimizer: &mut dyn Optimizer,
+    search: &mut AnySearch,
     seed: u64,
     generations: std::ops::Range<u64>,
 ) -> Vec<Vec<Vec<f64>>> {
     generations
         .map(|g| {
-            let population = optimizer.ask(&mut stream(seed, "ask", g));
-            optimizer.tell(&sphere(&population));
+            let population = ask(search, &mut stream(seed, "ask", g));
+            search.tell(&sphere(&population), &mut stream(seed, "tell", g));
             population
         })
         .collect()
 }
 
-fn conformance<O>(name: &str, make: impl Fn() -> O, lambda: usize)
-where
-    O: Optimizer + Serialize + DeserializeOwned + PartialEq + std::fmt::Debug,
-{
+/// The vectors a search asks for.
+fn ask(search: &mut AnySearch, rng: &mut rone::seed::Rng) -> Vec<Vec<f64>> {
+    search
+        .ask(rng)
+        .into_iter()
+        .map(|g| match g {
+            Genotype::Vector(v) => v,
+            Genotype::Neat(_) => panic!("a vector algorithm asks vectors"),
+        })
+        .collect()
+}
+
+fn conformance(name: &str, make: impl Fn() -> AnySearch, lambda: usize) {
     // ask returns λ candidates of dimension d
     let mut o = make();
-    let population = o.ask(&mut stream(1, "ask", 0));
-    assert_eq!(population.len(), lambda, "{name}: λ");
+    let population = ask(&mut o, &mut stream(1, "ask", 0));
+    let extra = usize::from(o.extra_candidate().is_some());
+    assert_eq!(population.len() + extra, lambda, "{name}: λ");
     assert!(population.iter().all(|x| x.len() == D), "{name}: dimension");
-    o.tell(&sphere(&population));
+    o.tell(&sphere(&population), &mut stream(1, "tell", 0));
 
     // the same seed gives the same run; another seed another
     let (mut a, mut b, mut c) = (make(), make(), make());
@@ -65,7 +71,7 @@ where
 
     // serialised mid-way and restored, it continues identically
     let json = serde_json::to_string(&a).unwrap();
-    let mut restored: O = serde_json::from_str(&json).unwrap();
+    let mut restored: AnySearch = serde_json::from_str(&json).unwrap();
     assert_eq!(restored, a, "{name}: restored state");
     assert_eq!(
         trace(&mut a, 7, 30..60),
@@ -76,12 +82,12 @@ where
 
     // progress on the sphere: the best of the last generation beats the first's by far
     let mut o = make();
-    let first = o.ask(&mut stream(3, "ask", 0));
+    let first = ask(&mut o, &mut stream(3, "ask", 0));
     let start = first
         .iter()
         .map(|x| Function::Sphere.value(x))
         .fold(f64::INFINITY, f64::min);
-    o.tell(&sphere(&first));
+    o.tell(&sphere(&first), &mut stream(3, "tell", 0));
     let last = trace(&mut o, 3, 1..300).pop().unwrap();
     let end = last
         .iter()
@@ -93,93 +99,57 @@ where
     );
 }
 
-fn x0() -> Vec<f64> {
-    vec![2.0; D]
-}
-
-#[test]
-fn xnes_conforms() {
-    for variant in [Variant::Textbook, Variant::Lab] {
-        let params = XnesParams::defaults(D, variant);
-        let lambda = params.population;
-        conformance(
-            &format!("xNES {variant:?}"),
-            || Xnes::new(x0(), params.clone()),
-            lambda,
-        );
-    }
-}
-
-#[test]
-fn snes_conforms() {
-    for variant in [Variant::Textbook, Variant::Lab] {
-        let params = SnesParams::defaults(D, variant);
-        let lambda = params.population;
-        conformance(
-            &format!("sNES {variant:?}"),
-            || Snes::new(x0(), params.clone()),
-            lambda,
-        );
-    }
-}
-
-#[test]
-fn cmaes_conforms() {
-    let mut active = CmaesParams::defaults(D, Variant::Textbook);
-    active.active = true;
-    for params in [
-        CmaesParams::defaults(D, Variant::Textbook),
-        active,
-        CmaesParams::defaults(D, Variant::Lab),
-    ] {
-        let lambda = params.population;
-        let name = format!("CMA-ES {:?} active={}", params.variant, params.active);
-        conformance(&name, || Cmaes::new(x0(), params.clone()), lambda);
-    }
-}
-
-#[test]
-fn sss_conforms() {
-    let params = SssParams {
-        parents: 10,
-        mutation_rate: 0.2,
-        ..SssParams::default()
+/// The settings each algorithm is checked with beyond its defaults: its variants, and
+/// for SSS and OpenAI-ES a step that makes progress on the sphere within the budget.
+fn variants(name: &str) -> Vec<Vec<&'static str>> {
+    let mut sets = match name {
+        "xnes" | "snes" => vec![vec!["variant=lab"]],
+        "cmaes" => vec![
+            vec!["active=true"],
+            vec!["variant=lab"],
+            vec!["evaluate_centre=true"],
+        ],
+        "sss" => vec![vec!["parents=10", "mutation_rate=0.2"]],
+        "openai-es" => vec![vec!["step=0.1"], vec!["step=0.1", "evaluate_centre=false"]],
+        "pgpe" => vec![vec!["evaluate_centre=true"]],
+        _ => vec![],
     };
-    conformance(
-        "SSS",
-        || Sss::new(D, params.clone(), &mut stream(1, "init", 0)),
-        20,
+    if !matches!(name, "sss" | "openai-es") {
+        sets.insert(0, vec![]);
+    }
+    sets
+}
+
+/// Every algorithm of the list, from its `[algorithm]` keys as a run reads them, each
+/// variant started at x0 = 2·1, conforms; its generation is as many candidates as the
+/// run budgets for it.
+#[test]
+fn every_listed_algorithm_conforms() {
+    assert_eq!(
+        Algorithm::VECTOR_ALGORITHMS.len() + 1,
+        Algorithm::NAMES.len()
     );
-}
-
-#[test]
-fn openai_es_conforms() {
-    let params = OpenAiEsParams {
-        step: 0.1,
-        ..OpenAiEsParams::default()
-    };
-    conformance("OpenAI-ES", || OpenAiEs::new(x0(), params.clone()), 40);
-}
-
-/// The optimizers the experiment file builds are these same ones, for every name.
-#[test]
-fn every_name_builds_its_optimizer() {
-    for name in ["xnes", "snes", "cmaes", "sss", "openai-es"] {
-        let algorithm = AlgorithmConfig::from_settings(name, &[], "test")
-            .unwrap()
-            .resolve(D, "test")
-            .unwrap();
-        let mut optimizer = algorithm
-            .optimizer_from(D, None, &mut stream(1, "init", 0))
-            .unwrap();
-        let mut population = optimizer.ask(&mut stream(1, "ask", 0));
-        population.extend(optimizer.extra_candidate());
-        assert_eq!(
-            population.len(),
-            algorithm.candidates_per_generation(),
-            "{name}"
-        );
+    for &(name, _) in Algorithm::VECTOR_ALGORITHMS {
+        for settings in variants(name) {
+            let settings: Vec<String> = settings.iter().map(|s| s.to_string()).collect();
+            let algorithm = AlgorithmConfig::from_settings(name, &settings, "test")
+                .unwrap()
+                .resolve(D, "test")
+                .unwrap();
+            let make = || {
+                algorithm
+                    .vector_search(D, Some(&[2.0; D]), &mut stream(1, "init", 0))
+                    .unwrap()
+            };
+            let label = format!("{name} {settings:?}");
+            conformance(&label, make, algorithm.candidates_per_generation());
+        }
     }
+}
+
+/// NEAT, beside the list, has no vector optimizer.
+#[test]
+fn neat_is_not_a_vector_optimizer() {
     let neat = AlgorithmConfig::from_settings("neat", &[], "test")
         .unwrap()
         .resolve(D, "test")

@@ -33,7 +33,7 @@ pub use lockstep::LaneState;
 
 use crate::lanes::Isa;
 use crate::net::Controller;
-use crate::problems::{Candidate, EpisodeError, Problem};
+use crate::problems::{Candidate, EpisodeError, NoReplay, Problem, ProblemSection};
 use crate::validate::{Allowed, InvalidKey, first_outside};
 use crate::variation::{Conditions, Parameter, VariationSpace};
 use serde::{Deserialize, Serialize};
@@ -138,9 +138,23 @@ impl DoublePoleConfig {
         }
         .resolved()
     }
+}
+
+impl ProblemSection for DoublePoleConfig {
+    const NAME: &'static str = "double-pole";
+    type Problem = DoublePole;
+
+    fn build(&self) -> DoublePole {
+        DoublePole::new(self)
+    }
+
+    /// The defaults of its variant.
+    fn defaults(&self) -> Option<Self> {
+        Some(Self::for_variant(self.variant))
+    }
 
     /// The same configuration with the variant's values filled in.
-    pub fn resolved(&self) -> Self {
+    fn resolved(&self) -> Self {
         let classic = self.variant != DoublePoleVariant::Extended;
         DoublePoleConfig {
             pole2_mass: Some(self.pole2_mass.unwrap_or(if classic { 0.01 } else { 0.05 })),
@@ -158,7 +172,7 @@ impl DoublePoleConfig {
     }
 
     /// Checks every constant; on failure names the key and what is allowed.
-    pub fn validate(&self) -> Result<(), InvalidKey> {
+    fn validate(&self) -> Result<(), InvalidKey> {
         let r = self.resolved();
         let positive = [
             ("cart_mass", r.cart_mass),
@@ -387,31 +401,6 @@ impl DoublePole {
     }
 }
 
-impl DoublePole {
-    /// The episode of `controller` from `conditions` as a replay (JSON): the track, the
-    /// poles' lengths, and per step the cart's position and the two poles' angles.
-    pub fn replay(
-        &self,
-        controller: &mut dyn Controller,
-        conditions: &Conditions,
-    ) -> serde_json::Value {
-        let v = &conditions.values;
-        let start = [v[0], v[1], v[2], v[3], v[4], v[5]];
-        let mut frames = vec![serde_json::json!([start[0], start[2], start[4]])];
-        let outcome = self.run_watched(controller, start, |s| {
-            frames.push(serde_json::json!([s[0], s[2], s[4]]));
-        });
-        serde_json::json!({
-            "kind": "double-pole",
-            "dt": self.config.tau * f64::from(self.config.substeps),
-            "track": self.config.track_limit,
-            "poles": [2.0 * self.half_lengths[0], 2.0 * self.half_lengths[1]],
-            "score": outcome.score,
-            "frames": frames,
-        })
-    }
-}
-
 impl Problem for DoublePole {
     fn variation_space(&self) -> &VariationSpace {
         &self.space
@@ -439,5 +428,28 @@ impl Problem for DoublePole {
     /// episode fails early are refilled and few lanes idle at a block's end.
     fn block_size(&self) -> usize {
         128
+    }
+
+    /// The track, the poles' lengths, and per step the cart's position and the two
+    /// poles' angles.
+    fn replay<'c>(
+        &self,
+        make: &dyn Fn() -> Box<dyn Controller + 'c>,
+        conditions: &Conditions,
+    ) -> Result<serde_json::Value, NoReplay> {
+        let v = &conditions.values;
+        let start = [v[0], v[1], v[2], v[3], v[4], v[5]];
+        let mut frames = vec![serde_json::json!([start[0], start[2], start[4]])];
+        let outcome = self.run_watched(make().as_mut(), start, |s| {
+            frames.push(serde_json::json!([s[0], s[2], s[4]]));
+        });
+        Ok(serde_json::json!({
+            "kind": "double-pole",
+            "dt": self.config.tau * f64::from(self.config.substeps),
+            "track": self.config.track_limit,
+            "poles": [2.0 * self.half_lengths[0], 2.0 * self.half_lengths[1]],
+            "score": outcome.score,
+            "frames": frames,
+        }))
     }
 }

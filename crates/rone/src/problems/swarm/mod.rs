@@ -9,7 +9,7 @@ pub mod senses;
 pub mod world;
 
 use crate::net::Controller;
-use crate::problems::{Candidate, EpisodeError, Problem};
+use crate::problems::{Candidate, EpisodeError, NoReplay, Problem, ProblemSection};
 use crate::seed::stream;
 use crate::validate::{Allowed, InvalidKey, first_outside};
 use crate::variation::{Conditions, Parameter, VariationSpace};
@@ -90,70 +90,6 @@ impl SwarmConfig {
             .iter()
             .map(|&(x, y)| (-half + stretch(x, wide), -half + stretch(y, tall)))
             .collect()
-    }
-
-    /// The first key with an invalid value.
-    pub fn validate(&self) -> Result<(), InvalidKey> {
-        let positive = [
-            ("arena", self.arena),
-            ("nest_diameter", self.nest_diameter),
-            ("robot_diameter", self.robot_diameter),
-            ("axle", self.axle),
-            ("top_speed", self.top_speed),
-        ];
-        first_outside(&positive, Allowed::Positive)?;
-        let non_negative = [
-            ("nest_margin", self.nest_margin),
-            ("start_square", self.start_square),
-        ];
-        first_outside(&non_negative, Allowed::NonNegative)?;
-        if !(1..=1000).contains(&self.robots) {
-            return Err(InvalidKey::new(
-                "robots",
-                self.robots.to_string(),
-                "from 1 to 1000 robots",
-            ));
-        }
-        if !(1..=10_000_000).contains(&self.steps) {
-            return Err(InvalidKey::new(
-                "steps",
-                self.steps.to_string(),
-                "from 1 to 10000000 steps",
-            ));
-        }
-        if self.arena < self.nest_diameter + 2.0 * self.nest_margin {
-            return Err(InvalidKey::new(
-                "nest_diameter",
-                self.nest_diameter.to_string(),
-                format!(
-                    "a nest that fits {} m from the walls of a {} m arena (at most {} m)",
-                    self.nest_margin,
-                    self.arena,
-                    self.arena - 2.0 * self.nest_margin
-                ),
-            ));
-        }
-        let places = self.start_places().len();
-        if self.robots as usize > places {
-            return Err(InvalidKey::new(
-                "robots",
-                self.robots.to_string(),
-                format!(
-                    "robots that fit, not overlapping, in the {} m start square around the nest \
-                     (at most {} robots of {} m)",
-                    self.start_square, places, self.robot_diameter
-                ),
-            ));
-        }
-        let reach = self.start_square / 2.0 + self.robot_diameter / 2.0;
-        if reach > self.nest_margin + self.nest_diameter / 2.0 {
-            return Err(InvalidKey::new(
-                "start_square",
-                self.start_square.to_string(),
-                "a start square whose robots stay inside the arena wherever the nest is",
-            ));
-        }
-        Ok(())
     }
 
     /// The world's constants.
@@ -278,15 +214,115 @@ impl SwarmForaging {
     }
 }
 
-impl SwarmForaging {
-    /// The episode of `conditions` with `make`'s controllers as a replay (JSON): the
-    /// arena, the nest, and per step every robot's pose, LEDs, load and energy, the
+impl ProblemSection for SwarmConfig {
+    const NAME: &'static str = "swarm-foraging";
+    type Problem = SwarmForaging;
+
+    fn build(&self) -> SwarmForaging {
+        SwarmForaging::new(self)
+    }
+
+    fn defaults(&self) -> Option<Self> {
+        Some(Self::default())
+    }
+
+    /// The first key with an invalid value.
+    fn validate(&self) -> Result<(), InvalidKey> {
+        let positive = [
+            ("arena", self.arena),
+            ("nest_diameter", self.nest_diameter),
+            ("robot_diameter", self.robot_diameter),
+            ("axle", self.axle),
+            ("top_speed", self.top_speed),
+        ];
+        first_outside(&positive, Allowed::Positive)?;
+        let non_negative = [
+            ("nest_margin", self.nest_margin),
+            ("start_square", self.start_square),
+        ];
+        first_outside(&non_negative, Allowed::NonNegative)?;
+        if !(1..=1000).contains(&self.robots) {
+            return Err(InvalidKey::new(
+                "robots",
+                self.robots.to_string(),
+                "from 1 to 1000 robots",
+            ));
+        }
+        if !(1..=10_000_000).contains(&self.steps) {
+            return Err(InvalidKey::new(
+                "steps",
+                self.steps.to_string(),
+                "from 1 to 10000000 steps",
+            ));
+        }
+        if self.arena < self.nest_diameter + 2.0 * self.nest_margin {
+            return Err(InvalidKey::new(
+                "nest_diameter",
+                self.nest_diameter.to_string(),
+                format!(
+                    "a nest that fits {} m from the walls of a {} m arena (at most {} m)",
+                    self.nest_margin,
+                    self.arena,
+                    self.arena - 2.0 * self.nest_margin
+                ),
+            ));
+        }
+        let places = self.start_places().len();
+        if self.robots as usize > places {
+            return Err(InvalidKey::new(
+                "robots",
+                self.robots.to_string(),
+                format!(
+                    "robots that fit, not overlapping, in the {} m start square around the nest \
+                     (at most {} robots of {} m)",
+                    self.start_square, places, self.robot_diameter
+                ),
+            ));
+        }
+        let reach = self.start_square / 2.0 + self.robot_diameter / 2.0;
+        if reach > self.nest_margin + self.nest_diameter / 2.0 {
+            return Err(InvalidKey::new(
+                "start_square",
+                self.start_square.to_string(),
+                "a start square whose robots stay inside the arena wherever the nest is",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Problem for SwarmForaging {
+    fn variation_space(&self) -> &VariationSpace {
+        &self.space
+    }
+
+    fn observation_size(&self) -> usize {
+        INPUTS
+    }
+
+    fn action_size(&self) -> usize {
+        OUTPUTS
+    }
+
+    fn score(
+        &self,
+        candidate: Candidate<'_>,
+        conditions: &[Conditions],
+        scores: &mut [f64],
+    ) -> Result<(), EpisodeError> {
+        for (score, condition) in scores.iter_mut().zip(conditions) {
+            *score = self.episode(&|| candidate.controller(), condition, &mut |_| {});
+        }
+        Ok(())
+    }
+
+    /// The arena, the nest, and per step every robot's pose, LEDs, load and energy, the
     /// cells emptied in that step and the items released so far.
-    pub fn replay<'c>(
+    fn replay<'c>(
         &self,
         make: &dyn Fn() -> Box<dyn Controller + 'c>,
         conditions: &Conditions,
-    ) -> serde_json::Value {
+    ) -> Result<serde_json::Value, NoReplay> {
         let mut frames = Vec::with_capacity(self.config.steps as usize + 1);
         let mut food: Option<Vec<bool>> = None;
         let score = self.episode(make, conditions, &mut |world| {
@@ -317,7 +353,7 @@ impl SwarmForaging {
             }));
         });
         let params = self.config.world_params();
-        serde_json::json!({
+        Ok(serde_json::json!({
             "kind": "swarm-foraging",
             "arena": params.arena,
             "cell": params.cell,
@@ -327,32 +363,6 @@ impl SwarmForaging {
             "dt": params.dt,
             "score": score,
             "frames": frames,
-        })
-    }
-}
-
-impl Problem for SwarmForaging {
-    fn variation_space(&self) -> &VariationSpace {
-        &self.space
-    }
-
-    fn observation_size(&self) -> usize {
-        INPUTS
-    }
-
-    fn action_size(&self) -> usize {
-        OUTPUTS
-    }
-
-    fn score(
-        &self,
-        candidate: Candidate<'_>,
-        conditions: &[Conditions],
-        scores: &mut [f64],
-    ) -> Result<(), EpisodeError> {
-        for (score, condition) in scores.iter_mut().zip(conditions) {
-            *score = self.episode(&|| candidate.controller(), condition, &mut |_| {});
-        }
-        Ok(())
+        }))
     }
 }
