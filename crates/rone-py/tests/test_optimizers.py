@@ -187,7 +187,7 @@ def test_ask_gives_rows_of_the_dimension_and_the_properties_read_back():
 @pytest.mark.parametrize(
     "keys,error,message",
     [
-        ({"popsize": 10}, ValueError, "unknown field `popsize`"),
+        ({"popsize": 10}, ValueError, "unknown key `popsize` of cmaes, expected one of `variant`"),
         ({"sigma0": -1.0}, ValueError, "sigma0 = -1 is not allowed"),
         ({"variant": "other"}, ValueError, "variant"),
         ({"population": 2**70}, ValueError, "population"),

@@ -96,14 +96,31 @@ pub(crate) struct Named<'a, T> {
 }
 
 /// A section read back from a file rone wrote (a report, a controller file's `problem`,
-/// a Python optimizer's state), where a key left out may be written as null.
+/// a Python optimizer's state), in its order, where a key left out may be written as
+/// null.
 pub(crate) fn written_table<'de, D: serde::Deserializer<'de>>(
     deserializer: D,
 ) -> Result<toml::Table, D::Error> {
-    let written: std::collections::BTreeMap<String, Option<toml::Value>> =
-        serde::Deserialize::deserialize(deserializer)?;
-    Ok(written
-        .into_iter()
-        .filter_map(|(key, value)| Some((key, value?)))
-        .collect())
+    struct Written;
+    impl<'de> serde::de::Visitor<'de> for Written {
+        type Value = toml::Table;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a section of keys")
+        }
+
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut map: A,
+        ) -> Result<toml::Table, A::Error> {
+            let mut table = toml::Table::new();
+            while let Some((key, value)) = map.next_entry::<String, Option<toml::Value>>()? {
+                if let Some(value) = value {
+                    table.insert(key, value);
+                }
+            }
+            Ok(table)
+        }
+    }
+    deserializer.deserialize_map(Written)
 }

@@ -34,9 +34,11 @@ pub fn gruau_fitness(pole: &DoublePole, controller: &mut dyn Controller, start: 
     controller.reset();
     let mut last = [0.0; 100];
     let mut count = 0usize;
-    let outcome = pole.run_watched(controller, start, |s| {
-        last[count % 100] = s[0].abs() + s[1].abs() + s[2].abs() + s[3].abs();
-        count += 1;
+    let outcome = pole.run_watched(controller, start, |s, failed| {
+        if !failed {
+            last[count % 100] = s[0].abs() + s[1].abs() + s[2].abs() + s[3].abs();
+            count += 1;
+        }
     });
     let t = f64::from(outcome.balanced);
     let f1 = 0.1 * t / 1000.0;
@@ -128,7 +130,7 @@ mod tests {
         });
         let start = [0.0, 0.01, 0.0, 0.0, 0.0, 0.0];
         let mut states = Vec::new();
-        let outcome = pole.run_watched(&mut Constant([0.0]), start, |s| states.push(*s));
+        let outcome = pole.run_watched(&mut Constant([0.0]), start, |s, _| states.push(*s));
         assert_eq!(outcome.balanced, 1000);
         let j: f64 = states[900..]
             .iter()

@@ -49,36 +49,22 @@ impl Trace {
     }
 }
 
-/// The scalar episode from `start`, step by step with the pole's public steps, checked
-/// against [`DoublePole::run`] (the reference) for its length and score.
+/// The scalar episode from `start` as [`DoublePole::run`] (the reference) plays it, every
+/// state it goes through (the failing one included) traced and given to `watch`.
 fn scalar_trace(
     pole: &DoublePole,
-    max_steps: u32,
     controller: &mut dyn Controller,
     start: State,
     mut watch: impl FnMut(&State),
 ) -> Trace {
     controller.reset();
-    let reference = pole.run(controller, start);
-    controller.reset();
-    let mut state = start;
-    let mut obs = vec![0.0; pole.observation_size()];
     let mut trace = Trace::default();
-    while trace.steps < max_steps {
-        pole.observe(&state, &mut obs);
-        let action = controller.step(&obs)[0];
-        pole.step(&mut state, action);
-        trace.push(&state);
-        watch(&state);
-        if pole.failed(&state) {
-            break;
-        }
-    }
-    assert_eq!(
-        trace.steps, reference.steps,
-        "the replica of run() ends where it does"
-    );
-    trace.score = reference.score.to_bits();
+    let outcome = pole.run_watched(controller, start, |state, _| {
+        trace.push(state);
+        watch(state);
+    });
+    assert_eq!(trace.steps, outcome.steps, "a state for every step");
+    trace.score = outcome.score.to_bits();
     trace
 }
 
@@ -129,22 +115,19 @@ fn start_of(c: &Conditions) -> State {
 /// from `starts`, in blocks of `block` conditions; returns the scalar traces.
 fn check(
     pole: &DoublePole,
-    max_steps: u32,
     controller: (&Encoding, &Genotype),
     starts: &[Conditions],
     block: usize,
     what: &str,
 ) -> Vec<Trace> {
-    let want = scalar_traces(pole, max_steps, controller, starts);
+    let want = scalar_traces(pole, controller, starts);
     check_against(&want, pole, controller, starts, block, what);
     want
 }
 
-/// The scalar episodes of `genotype` from `starts` (each run twice, see
-/// `scalar_trace`), in a share per core.
+/// The scalar episodes of `genotype` from `starts`, in a share per core.
 fn scalar_traces(
     pole: &DoublePole,
-    max_steps: u32,
     (encoding, genotype): (&Encoding, &Genotype),
     starts: &[Conditions],
 ) -> Vec<Trace> {
@@ -157,9 +140,7 @@ fn scalar_traces(
                     let mut controller = encoding.controller(genotype);
                     share
                         .iter()
-                        .map(|c| {
-                            scalar_trace(pole, max_steps, controller.as_mut(), start_of(c), |_| {})
-                        })
+                        .map(|c| scalar_trace(pole, controller.as_mut(), start_of(c), |_| {}))
                         .collect::<Vec<_>>()
                 })
             })
@@ -218,9 +199,8 @@ fn random_parameters(count: usize, scale: f64, seed: u64) -> Vec<f64> {
         .collect()
 }
 
-fn pole_of(variant: DoublePoleVariant) -> (DoublePole, u32) {
-    let config = DoublePoleConfig::for_variant(variant);
-    (DoublePole::new(&config), config.resolved().max_steps)
+fn pole_of(variant: DoublePoleVariant) -> DoublePole {
+    DoublePole::new(&DoublePoleConfig::for_variant(variant))
 }
 
 fn starts(pole: &DoublePole, seed: u64, count: usize) -> Vec<Conditions> {
@@ -243,7 +223,7 @@ const KINDS: [NetworkKind; 4] = [
 #[test]
 fn random_and_pathological_controllers_match_the_scalar_episodes() {
     for (v, variant) in VARIANTS.into_iter().enumerate() {
-        let (pole, max_steps) = pole_of(variant);
+        let pole = pole_of(variant);
         let starts = starts(&pole, v as u64, 10_000);
         for (k, kind) in KINDS.into_iter().enumerate() {
             let spec = spec(kind, pole.observation_size());
@@ -264,14 +244,7 @@ fn random_and_pathological_controllers_match_the_scalar_episodes() {
             ] {
                 let what = format!("{variant:?} {kind:?} {name}");
                 let genotype = Genotype::Vector(params);
-                check(
-                    &pole,
-                    max_steps,
-                    (&encoding, &genotype),
-                    &starts,
-                    500,
-                    &what,
-                );
+                check(&pole, (&encoding, &genotype), &starts, 500, &what);
             }
         }
     }
@@ -281,7 +254,7 @@ fn random_and_pathological_controllers_match_the_scalar_episodes() {
 /// on every kind, random and saturated.
 #[test]
 fn the_papers_units_match_the_scalar_episodes() {
-    let (pole, max_steps) = pole_of(DoublePoleVariant::Extended);
+    let pole = pole_of(DoublePoleVariant::Extended);
     let starts = starts(&pole, 40, 2_000);
     for (k, kind) in KINDS.into_iter().enumerate() {
         let spec = NetworkSpec {
@@ -296,14 +269,7 @@ fn the_papers_units_match_the_scalar_episodes() {
         for (name, scale) in [("random", 4.0), ("saturated", 1000.0)] {
             let genotype = Genotype::Vector(random_parameters(n, scale, 50 + k as u64));
             let what = format!("paper's units {kind:?} {name}");
-            check(
-                &pole,
-                max_steps,
-                (&encoding, &genotype),
-                &starts,
-                500,
-                &what,
-            );
+            check(&pole, (&encoding, &genotype), &starts, 500, &what);
         }
     }
 }
@@ -329,12 +295,10 @@ fn evolved_controllers_match_the_scalar_episodes() {
             panic!("{}: not a double-pole controller", path.display());
         };
         let pole = DoublePole::new(&config);
-        let max_steps = config.resolved().max_steps;
         let (encoding, genotype) = (file.body.encoding(), file.body.genotype());
         let starts = starts(&pole, 100 + f as u64, 10_000);
         let traces = check(
             &pole,
-            max_steps,
             (&encoding, &genotype),
             &starts,
             1_000,
@@ -370,13 +334,13 @@ fn default_controller() -> (DoublePole, u32, Encoding, Genotype) {
 /// controller whose episodes end at very different steps, against one scalar pass.
 #[test]
 fn every_block_size_matches_the_scalar_episodes() {
-    let (pole, max_steps, encoding, genotype) = default_controller();
+    let (pole, _, encoding, genotype) = default_controller();
     let starts = starts(&pole, 7, 200);
     let candidate = Candidate {
         encoding: &encoding,
         genotype: &genotype,
     };
-    let traces = scalar_traces(&pole, max_steps, (&encoding, &genotype), &starts);
+    let traces = scalar_traces(&pole, (&encoding, &genotype), &starts);
     let want: Vec<u64> = traces.iter().map(|t| t.score).collect();
     for block in (1..=18).chain([23, 31, 32, 33, 40, 47, 48, 49, 64, 100]) {
         let what = format!("blocks of {block}");
@@ -419,17 +383,10 @@ fn lanes_refilled_in_every_pattern_match_the_scalar_episodes() {
     let one_step = condition([0.0, 0.0, 0.7, 0.0, 0.0, 0.0]);
     let early = starts(&pole, 11, 1)[0].clone();
     let lengths = |starts: &[Conditions], what: &str| -> Vec<u32> {
-        check(
-            &pole,
-            max_steps,
-            (&encoding, &genotype),
-            starts,
-            starts.len(),
-            what,
-        )
-        .iter()
-        .map(|t| t.steps)
-        .collect()
+        check(&pole, (&encoding, &genotype), starts, starts.len(), what)
+            .iter()
+            .map(|t| t.steps)
+            .collect()
     };
     assert_eq!(
         lengths(std::slice::from_ref(&balanced), "at rest"),
@@ -528,7 +485,7 @@ impl Controller for Constant {
 
 #[test]
 fn the_golden_trajectories_come_out_of_every_backend() {
-    let (pole, max_steps) = pole_of(DoublePoleVariant::Extended);
+    let pole = pole_of(DoublePoleVariant::Extended);
     // The reference file's final rows: each case fails on this step.
     let golden_ends = [37, 14, 10];
     for (isa, width) in Isa::available()
@@ -538,7 +495,7 @@ fn the_golden_trajectories_come_out_of_every_backend() {
         let lanes = isa.run_at(width, GoldenLanes(&pole));
         for (case, (start, action)) in GOLDEN.iter().enumerate() {
             let mut scalar = Vec::new();
-            let trace = scalar_trace(&pole, max_steps, &mut Constant([*action]), *start, |s| {
+            let trace = scalar_trace(&pole, &mut Constant([*action]), *start, |s| {
                 scalar.push(canonical(s))
             });
             let lane: Vec<[u64; 6]> = lanes[case].iter().map(canonical).collect();

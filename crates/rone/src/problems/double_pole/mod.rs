@@ -366,15 +366,16 @@ impl DoublePole {
 
     /// Runs one episode of `controller` (already reset) from `start`.
     pub fn run<C: Controller + ?Sized>(&self, controller: &mut C, start: State) -> Outcome {
-        self.run_watched(controller, start, |_| {})
+        self.run_watched(controller, start, |_, _| {})
     }
 
-    /// [`DoublePole::run`], calling `watch` with the state after every balanced step.
+    /// [`DoublePole::run`], calling `watch` with the state after every step and whether
+    /// the poles fell in it (the state of a failing step is the episode's last).
     pub fn run_watched<C: Controller + ?Sized>(
         &self,
         controller: &mut C,
         start: State,
-        mut watch: impl FnMut(&State),
+        mut watch: impl FnMut(&State, bool),
     ) -> Outcome {
         let mut state = start;
         let mut obs = [0.0; 6];
@@ -387,10 +388,11 @@ impl DoublePole {
             let action = controller.step(obs)[0];
             self.step(&mut state, action);
             steps += 1;
-            if self.failed(&state) {
+            let failed = self.failed(&state);
+            watch(&state, failed);
+            if failed {
                 break;
             }
-            watch(&state);
             balanced += 1;
         }
         Outcome {
@@ -440,8 +442,10 @@ impl Problem for DoublePole {
         let v = &conditions.values;
         let start = [v[0], v[1], v[2], v[3], v[4], v[5]];
         let mut frames = vec![serde_json::json!([start[0], start[2], start[4]])];
-        let outcome = self.run_watched(make().as_mut(), start, |s| {
-            frames.push(serde_json::json!([s[0], s[2], s[4]]));
+        let outcome = self.run_watched(make().as_mut(), start, |s, failed| {
+            if !failed {
+                frames.push(serde_json::json!([s[0], s[2], s[4]]));
+            }
         });
         Ok(serde_json::json!({
             "kind": "double-pole",
