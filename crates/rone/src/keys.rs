@@ -7,7 +7,7 @@
 //! A key left out takes its default; a key set is checked by its [`Rule`] and named, with
 //! what is allowed, when it fails.
 
-use crate::validate::ConfigError;
+use crate::validate::{ConfigError, first_line};
 use serde::de::DeserializeOwned;
 
 /// The most any count of an `[algorithm]` section (a population, parents, samples) may
@@ -66,10 +66,7 @@ impl<'a> Keys<'a> {
             .map(Some)
             .map_err(|e| ConfigError::Schema {
                 origin: self.origin.into(),
-                message: format!(
-                    "in `algorithm.{key}`: {}",
-                    e.to_string().lines().next().unwrap_or_default().trim()
-                ),
+                message: format!("in `algorithm.{key}`: {}", first_line(&e)),
             })
     }
 

@@ -74,6 +74,18 @@ pub fn from_name<T: Copy>(kind: &str, all: &[(&str, T)], name: &str) -> Result<T
         })
 }
 
+/// The first line of a deserialiser's message, trimmed: toml appends the section's path on
+/// lines of its own, and rone's messages give the key's path themselves.
+pub(crate) fn first_line(message: &impl std::fmt::Display) -> String {
+    message
+        .to_string()
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .trim()
+        .to_string()
+}
+
 /// A mistake in an experiment file or an override.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]

@@ -2,6 +2,7 @@
 //! syntax errors shown readably, and the `name` key that chooses a section's kind.
 
 use super::ConfigError;
+use crate::validate::first_line;
 
 /// A deserialisation error as "in `section.key`: what was wrong", with `prefix` before
 /// the path (for documents nested in others). Only the first line of the message is
@@ -11,13 +12,7 @@ pub(crate) fn describe_schema_error<E: std::fmt::Display>(
     prefix: &str,
 ) -> String {
     let path = error.path().to_string();
-    let message = error.into_inner().to_string();
-    let message = message
-        .lines()
-        .next()
-        .unwrap_or_default()
-        .trim()
-        .to_string();
+    let message = first_line(&error.into_inner());
     let path = if path == "." {
         prefix.trim_end_matches('.').to_string()
     } else {

@@ -159,6 +159,24 @@ impl From<Variant> for toml::Value {
     }
 }
 
+/// The mirrored pairs of a generation: for each direction ε (a column of `noise`, as
+/// long as `centre`), `centre + δ` then `centre − δ`, where δ_i = `offset(i, ε_i)`.
+pub(crate) fn mirrored_pairs(
+    centre: &[f64],
+    noise: &[f64],
+    offset: impl Fn(usize, f64) -> f64,
+) -> Vec<Vec<f64>> {
+    noise
+        .chunks(centre.len())
+        .flat_map(|eps| {
+            let delta: Vec<f64> = eps.iter().enumerate().map(|(i, &e)| offset(i, e)).collect();
+            let plus = centre.iter().zip(&delta).map(|(m, x)| m + x).collect();
+            let minus = centre.iter().zip(&delta).map(|(m, x)| m - x).collect();
+            [plus, minus]
+        })
+        .collect()
+}
+
 /// `columns` standard-normal vectors of length `rows`, as a column-major matrix.
 pub(crate) fn standard_normal_matrix(rng: &mut Rng, rows: usize, columns: usize) -> Vec<f64> {
     (0..rows * columns)

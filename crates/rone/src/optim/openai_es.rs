@@ -17,8 +17,7 @@
 use crate::key_group;
 use crate::keys::{Choice, Count, DECAY, KeyGroup as _, NON_NEGATIVE, POSITIVE};
 use crate::optim::shaping::centred_ranks;
-use crate::optim::{AlgorithmEntry, Centred};
-use crate::optim::{Optimizer, standard_normal_matrix};
+use crate::optim::{AlgorithmEntry, Centred, Optimizer, mirrored_pairs, standard_normal_matrix};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -105,18 +104,7 @@ impl Optimizer for OpenAiEs {
         let d = self.centre.len();
         self.noise = standard_normal_matrix(rng, d, self.params.samples);
         let sigma = self.params.noise_std;
-        self.noise
-            .chunks(d)
-            .flat_map(|eps| {
-                [sigma, -sigma].map(|s| {
-                    self.centre
-                        .iter()
-                        .zip(eps)
-                        .map(|(theta, e)| theta + s * e)
-                        .collect::<Vec<f64>>()
-                })
-            })
-            .collect()
+        mirrored_pairs(&self.centre, &self.noise, |_, e| sigma * e)
     }
 
     fn tell(&mut self, fitness: &[f64]) {

@@ -28,8 +28,7 @@
 use crate::key_group;
 use crate::keys::{Choice, Count, DECAY, POSITIVE, PROBABILITY};
 use crate::optim::shaping::centred_ranks;
-use crate::optim::{AlgorithmEntry, Centred};
-use crate::optim::{Optimizer, standard_normal_matrix};
+use crate::optim::{AlgorithmEntry, Centred, Optimizer, mirrored_pairs, standard_normal_matrix};
 use crate::seed::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -159,18 +158,7 @@ impl Optimizer for Pgpe {
     fn ask(&mut self, rng: &mut Rng) -> Vec<Vec<f64>> {
         let d = self.centre.len();
         self.noise = standard_normal_matrix(rng, d, self.params.samples);
-        self.noise
-            .chunks(d)
-            .flat_map(|eps| {
-                [1.0, -1.0].map(|sign| {
-                    self.centre
-                        .iter()
-                        .zip(eps.iter().zip(&self.sigma))
-                        .map(|(m, (e, s))| m + sign * (s * e))
-                        .collect::<Vec<f64>>()
-                })
-            })
-            .collect()
+        mirrored_pairs(&self.centre, &self.noise, |i, e| self.sigma[i] * e)
     }
 
     fn tell(&mut self, fitness: &[f64]) {
