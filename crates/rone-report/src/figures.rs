@@ -534,7 +534,7 @@ mod tests {
             let points = (0..20)
                 .map(|i| {
                     let x = f64::from(i) * 1000.0;
-                    let m = shift + (1.0 - (-f64::from(i) / 5.0).exp()) * 0.5;
+                    let m = shift + (1.0 - libm::exp(-f64::from(i) / 5.0)) * 0.5;
                     (x, m, m - 0.05, m + 0.05)
                 })
                 .collect();

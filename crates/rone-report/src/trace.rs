@@ -212,7 +212,7 @@ mod tests {
         let mut text = String::from("kind,a,b,c,d,e\n");
         for k in 0..40 {
             let a = f64::from(k) * std::f64::consts::TAU / 40.0;
-            let (c, s) = (a.cos(), a.sin());
+            let (c, s) = (libm::cos(a), libm::sin(a));
             text += &format!(
                 "edge,{},{},{},{},\n",
                 92.5 * c,
@@ -223,7 +223,7 @@ mod tests {
         }
         for k in 0..200 {
             let a = f64::from(k) * std::f64::consts::TAU / 150.0;
-            let (c, s) = (a.cos(), a.sin());
+            let (c, s) = (libm::cos(a), libm::sin(a));
             let d = 100.0 * a;
             text += &format!(
                 "car,{k},{},{},{},{d}\n",

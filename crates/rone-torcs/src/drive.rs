@@ -198,8 +198,8 @@ impl Tally {
         }
         self.steps = self.steps.max(o.steps);
         let (forward, left) = o.velocity;
-        let speed = forward.hypot(left);
-        if speed > SPIN_SPEED && left.atan2(forward).abs() > SPIN_ANGLE {
+        let speed = libm::hypot(forward, left);
+        if speed > SPIN_SPEED && libm::atan2(left, forward).abs() > SPIN_ANGLE {
             self.tailspin = true;
         }
         self.top_speed = self.top_speed.max(forward * 3.6);

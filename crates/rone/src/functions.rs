@@ -46,7 +46,7 @@ impl Function {
                     } else {
                         0.0
                     };
-                    10f64.powf(exponent) * v * v
+                    libm::pow(10.0, exponent) * v * v
                 })
                 .sum(),
             Function::Rosenbrock => x
@@ -56,7 +56,7 @@ impl Function {
             Function::Rastrigin => {
                 10.0 * n as f64
                     + x.iter()
-                        .map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos())
+                        .map(|v| v * v - 10.0 * libm::cos(2.0 * std::f64::consts::PI * v))
                         .sum::<f64>()
             }
         }

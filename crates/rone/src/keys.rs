@@ -365,7 +365,7 @@ pub trait KeyGroup: Sized {
 ///     #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 ///     pub struct XnesParams for d {
 ///         /// Population size λ; default `4 + ⌊3 ln d⌋` (Table 1).
-///         population: usize = 4 + (3.0 * (d as f64).ln()).floor() as usize; Count(2);
+///         population: usize = 4 + (3.0 * libm::log(d as f64)).floor() as usize; Count(2);
 ///     }
 /// }
 /// ```

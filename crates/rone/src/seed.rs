@@ -10,7 +10,7 @@
 //! name; its 256-bit state is filled by SplitMix64 from a 64-bit key that mixes the seed,
 //! an FNV-1a hash of the purpose and the index.
 
-use rand::SeedableRng;
+use rand::{RngExt as _, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
 /// The one random generator type used everywhere in rone.
@@ -56,6 +56,45 @@ pub fn stream(seed: u64, purpose: &str, index: u64) -> Rng {
     Rng::from_seed(bytes)
 }
 
+/// Two independent standard normal deviates, by Marsaglia's polar method (Marsaglia &
+/// Bray 1964): uniforms u, v of (−1, 1) drawn until 0 < s = u² + v² < 1, then
+/// `u·√(−2 ln s / s)` and `v·√(−2 ln s / s)`. Its logarithm is the `libm` crate's, the
+/// same code on every processor (the system's libm, behind `f64::ln`, picks its code by
+/// processor and rounds differently on some), so the deviates have the same bits
+/// everywhere.
+pub fn standard_normal_pair(rng: &mut Rng) -> (f64, f64) {
+    loop {
+        let u = 2.0 * unit_interval(rng) - 1.0;
+        let v = 2.0 * unit_interval(rng) - 1.0;
+        let s = u * u + v * v;
+        if s > 0.0 && s < 1.0 {
+            let scale = (-2.0 * libm::log(s) / s).sqrt();
+            return (u * scale, v * scale);
+        }
+    }
+}
+
+/// One standard normal deviate: the first of [`standard_normal_pair`].
+pub fn standard_normal(rng: &mut Rng) -> f64 {
+    standard_normal_pair(rng).0
+}
+
+/// `len` standard normal deviates, both of each pair used.
+pub fn standard_normals(rng: &mut Rng, len: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(len + 1);
+    while out.len() < len {
+        let (a, b) = standard_normal_pair(rng);
+        out.extend([a, b]);
+    }
+    out.truncate(len);
+    out
+}
+
+/// A uniform of [0, 1) on the grid of 2⁻⁵³ (the top 53 bits of a draw).
+fn unit_interval(rng: &mut Rng) -> f64 {
+    (rng.random::<u64>() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,5 +117,33 @@ mod tests {
         assert_eq!(rng.next_u64(), 0x0A03_B8D6_78B2_F7C6);
         assert_eq!(fnv1a(b""), 0xCBF2_9CE4_8422_2325);
         assert_eq!(fnv1a(b"a"), 0xAF63_DC4C_8601_EC8C);
+    }
+
+    #[test]
+    fn normal_deviates_have_the_standard_moments_and_pinned_bits() {
+        let mut rng = stream(7, "test", 0);
+        let n = 400_000;
+        let x = standard_normals(&mut rng, n);
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / n as f64;
+        let kurtosis = x.iter().map(|v| (v - mean).powi(4)).sum::<f64>() / n as f64 / (var * var);
+        // Standard errors: 1/√n = 0.0016 for the mean, √(2/n) = 0.0022 for the variance,
+        // √(24/n) = 0.0077 for the kurtosis; five of them each.
+        assert!(
+            mean.abs() < 0.008 && (var - 1.0).abs() < 0.011,
+            "{mean} {var}"
+        );
+        assert!((kurtosis - 3.0).abs() < 0.04, "{kurtosis}");
+        // The share within one standard deviation: 0.6827 (standard error 0.0007).
+        let within = x.iter().filter(|v| v.abs() < 1.0).count() as f64 / n as f64;
+        assert!((within - 0.682_689).abs() < 0.0037, "{within}");
+        // The sampler is part of every run's bits: pinned, as the streams are.
+        let mut rng = stream(42, "ask", 0);
+        let (a, b) = standard_normal_pair(&mut rng);
+        // −0.33982581584146576 and 0.1990866188208865
+        assert_eq!(
+            [a.to_bits(), b.to_bits()],
+            [0xBFD5_BFB4_C758_0A10, 0x3FC9_7BAB_9A74_1623]
+        );
     }
 }

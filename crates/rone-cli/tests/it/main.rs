@@ -6,5 +6,6 @@ mod cli;
 mod common;
 #[cfg(feature = "mpi")]
 mod mpi;
+mod processors;
 mod resume;
 mod slurm;

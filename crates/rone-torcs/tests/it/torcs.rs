@@ -194,8 +194,8 @@ fn constant_driver(steer: f64, pedal: f64) -> ControllerBody {
         unreachable!("a network")
     };
     c.parameters.iter_mut().for_each(|p| *p = 0.0);
-    c.parameters[0] = steer.atanh();
-    c.parameters[1] = pedal.atanh();
+    c.parameters[0] = libm::atanh(steer);
+    c.parameters[1] = libm::atanh(pedal);
     ControllerBody::Network(c)
 }
 

@@ -15,9 +15,7 @@
 //! for reasons measured against the crates: `wide` picks its instructions when it is
 //! compiled (one binary could not use AVX-512 where it exists and AVX2 elsewhere); the
 //! compiler's auto-vectorisation of lane loops left most of the work in scalar or
-//! half-width instructions (4× slower); and `pulp`'s AVX-512 backend is a cargo feature
-//! shared with `faer`, which would then change the optimizers' linear algebra, and their
-//! bits, between AVX-512 and AVX2 machines.
+//! half-width instructions (4× slower).
 //!
 //! [`libm`] holds lane-wise ports of the `libm` functions an episode calls.
 

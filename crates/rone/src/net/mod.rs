@@ -593,17 +593,17 @@ mod tests {
         // forget, input, output, candidate over (x, h'); then o ← h.
         let p = [0.2, -0.1, 0.5, -0.4, 0.3, 0.6, -0.7, 0.8, 0.9, -0.2, 1.5];
         let mut net = Network::new(spec(NetworkKind::Lstm, 1, 1, 1), &p);
-        let sigma = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let sigma = |x: f64| 1.0 / (1.0 + libm::exp(-x));
         let run = |net: &mut Network| {
             let (mut h, mut c) = (0.0f64, 0.0f64);
             for x in X {
                 let f = sigma(0.5 * x - 0.4 * h + 1.0);
                 let i = sigma(0.3 * x + 0.6 * h);
                 let o = sigma(-0.7 * x + 0.8 * h);
-                let g = (0.9 * x - 0.2 * h + 0.2).tanh();
+                let g = libm::tanh(0.9 * x - 0.2 * h + 0.2);
                 c = c * f + g * i;
-                h = c.tanh() * o;
-                let out = (-0.1 + 1.5 * h).tanh();
+                h = libm::tanh(c) * o;
+                let out = libm::tanh(-0.1 + 1.5 * h);
                 assert!((net.step(&[x])[0] - out).abs() < 1e-15);
             }
         };
@@ -621,9 +621,9 @@ mod tests {
         let p = [0.1, -0.2, 0.3, 0.4, -0.5, 0.6, 0.7];
         let mut net = Network::new(spec(NetworkKind::FeedForward, 1, 2, 1), &p);
         for x in X {
-            let h1 = (0.1 + 0.4 * x).tanh();
-            let h2 = (-0.2 - 0.5 * x).tanh();
-            let o = (0.3 + 0.6 * h1 + 0.7 * h2).tanh();
+            let h1 = libm::tanh(0.1 + 0.4 * x);
+            let h2 = libm::tanh(-0.2 - 0.5 * x);
+            let o = libm::tanh(0.3 + 0.6 * h1 + 0.7 * h2);
             assert!((net.step(&[x])[0] - o).abs() < 1e-15);
         }
     }
@@ -634,14 +634,14 @@ mod tests {
         let perceptron = spec(NetworkKind::FeedForward, 2, 0, 1);
         assert_eq!(perceptron.parameter_count(), 3);
         let mut net = Network::new(perceptron, &[0.1, 0.5, -0.3]);
-        assert!((net.step(&[0.4, 2.0])[0] - (0.1 + 0.2 - 0.6f64).tanh()).abs() < 1e-15);
+        assert!((net.step(&[0.4, 2.0])[0] - libm::tanh(0.1 + 0.2 - 0.6f64)).abs() < 1e-15);
         // A recurrent output neuron, 1 input: bias o; o←x, o(t−1).
         let recurrent = spec(NetworkKind::FullyRecurrent, 1, 0, 1);
         assert_eq!(recurrent.parameter_count(), 3);
         let mut net = Network::new(recurrent, &[0.1, 0.5, -0.3]);
         let mut o = 0.0f64;
         for x in X {
-            o = (0.1 + 0.5 * x - 0.3 * o).tanh();
+            o = libm::tanh(0.1 + 0.5 * x - 0.3 * o);
             assert!((net.step(&[x])[0] - o).abs() < 1e-15);
         }
     }
@@ -655,9 +655,9 @@ mod tests {
         let mut net = Network::new(spec(NetworkKind::Elman, 1, 2, 1), &p);
         let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
         for x in X {
-            let n1 = (0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2).tanh();
-            let n2 = (-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2).tanh();
-            o = (0.3 + 1.0 * n1 - 1.1 * n2 + 1.2 * o).tanh();
+            let n1 = libm::tanh(0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2);
+            let n2 = libm::tanh(-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2);
+            o = libm::tanh(0.3 + 1.0 * n1 - 1.1 * n2 + 1.2 * o);
             (h1, h2) = (n1, n2);
             assert!((net.step(&[x])[0] - o).abs() < 1e-15);
         }
@@ -673,9 +673,9 @@ mod tests {
         let run = |net: &mut Network| {
             let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
             for x in X {
-                let n1 = (0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2 + 0.7 * o).tanh();
-                let n2 = (-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2 - 1.0 * o).tanh();
-                let no = (0.3 + 1.1 * x - 1.2 * h1 + 1.3 * h2 + 0.2 * o).tanh();
+                let n1 = libm::tanh(0.1 + 0.4 * x + 0.5 * h1 - 0.6 * h2 + 0.7 * o);
+                let n2 = libm::tanh(-0.2 - 0.7 * x + 0.8 * h1 + 0.9 * h2 - 1.0 * o);
+                let no = libm::tanh(0.3 + 1.1 * x - 1.2 * h1 + 1.3 * h2 + 0.2 * o);
                 (h1, h2, o) = (n1, n2, no);
                 assert!((net.step(&[x])[0] - o).abs() < 1e-15);
             }
@@ -698,7 +698,7 @@ mod tests {
         let (units, senders) = (11, 14);
         let mut act = vec![0.0; units];
         for t in 0..20 {
-            let x = [0.1 * t as f64, -0.3, (t as f64).sin()];
+            let x = [0.1 * t as f64, -0.3, libm::sin(t as f64)];
             let values: Vec<f64> = x.iter().chain(&act).copied().collect();
             act = (0..units)
                 .map(|j| {
@@ -726,7 +726,7 @@ mod tests {
             ..spec(NetworkKind::FullyRecurrent, 1, 2, 1)
         };
         assert_eq!(paper.parameter_count(), 15);
-        let sigma = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let sigma = |x: f64| 1.0 / (1.0 + libm::exp(-x));
         let mut net = Network::new(paper, &p);
         let (mut h1, mut h2, mut o) = (0.0f64, 0.0f64, 0.0f64);
         for x in X {
@@ -786,6 +786,6 @@ mod tests {
         s.activation = Activation::Linear;
         s.output_activation = Activation::Logistic;
         let mut net = Network::new(s, &p);
-        assert!((net.step(&[2.0])[0] - 1.0 / (1.0 + (-2.0f64).exp())).abs() < 1e-15);
+        assert!((net.step(&[2.0])[0] - 1.0 / (1.0 + libm::exp(-2.0f64))).abs() < 1e-15);
     }
 }

@@ -24,7 +24,7 @@
 
 use crate::key_group;
 use crate::keys::{Choice, Count, KeyDoc, KeyGroup, Keys, POSITIVE, RATE};
-use crate::optim::linalg::{add_product, identity, product, symmetric_eigen, view, view_mut};
+use crate::optim::linalg::{View, add_product, identity, product, symmetric_eigen};
 use crate::optim::restarts::{
     RestartParams, RestartPoint, RestartStateError, RestartStrategy, Restartable, Restarting,
 };
@@ -207,11 +207,11 @@ fn effective_mass(weights: &[f64]) -> f64 {
 /// The raw weights w'_i of equation (49) for ranks i = 1…λ: `ln((λ+1)/2) − ln i`, with
 /// the first μ positive (for μ above λ/2, from `ln(μ + ½)`) and the rest never positive.
 fn raw_weights(lambda: usize, mu: usize) -> Vec<f64> {
-    let half = ((lambda + 1) as f64 / 2.0).ln();
-    let top = (mu as f64 + 0.5).max((lambda + 1) as f64 / 2.0).ln();
+    let half = libm::log((lambda + 1) as f64 / 2.0);
+    let top = libm::log((mu as f64 + 0.5).max((lambda + 1) as f64 / 2.0));
     (1..=lambda)
         .map(|i| {
-            let ln_i = (i as f64).ln();
+            let ln_i = libm::log(i as f64);
             if i <= mu {
                 top - ln_i
             } else {
@@ -420,7 +420,7 @@ impl Optimizer for Cmaes {
         for column in scaled.chunks_mut(n) {
             column.iter_mut().zip(&self.d).for_each(|(z, d)| *z *= d);
         }
-        self.y = product(view(&self.b, n, n), view(&scaled, n, lambda), 1.0);
+        self.y = product(View::new(&self.b, n, n), View::new(&scaled, n, lambda));
         self.y
             .chunks(n)
             .map(|y| {
@@ -456,7 +456,7 @@ impl Optimizer for Cmaes {
             *m += self.sigma * y;
         }
         // (43) p_σ ← (1−c_σ) p_σ + √(c_σ(2−c_σ)μ_eff) C^{-1/2} ⟨y⟩_w, C^{-1/2} ⟨y⟩_w = B z_w
-        let b_z_w = product(view(&self.b, n, n), view(&z_w, n, 1), 1.0);
+        let b_z_w = product(View::new(&self.b, n, n), View::new(&z_w, n, 1));
         let sigma_rate = (p.c_sigma * (2.0 - p.c_sigma) * self.mu_eff).sqrt();
         for (path, step) in self.p_sigma.iter_mut().zip(&b_z_w) {
             *path = (1.0 - p.c_sigma) * *path + sigma_rate * step;
@@ -467,7 +467,7 @@ impl Optimizer for Cmaes {
         // h_σ (the paragraph after (45)), g counted from 0
         let correction = match p.variant {
             Variant::Textbook => {
-                (1.0 - (1.0 - p.c_sigma).powf(2.0 * (self.generation + 1) as f64)).sqrt()
+                (1.0 - libm::pow(1.0 - p.c_sigma, 2.0 * (self.generation + 1) as f64)).sqrt()
             }
             Variant::Lab => 1.0,
         };
@@ -494,7 +494,8 @@ impl Optimizer for Cmaes {
                 w * dim / z.iter().map(|v| v * v).sum::<f64>()
             };
             let y: Vec<f64> = column(&self.y, k).iter().map(|v| v * step_scale).collect();
-            weighted.extend(y.iter().map(|v| v * w_circ));
+            let c_mu_w = p.c_mu * w_circ;
+            weighted.extend(y.iter().map(|v| c_mu_w * v));
             selected.extend(y);
         }
         // (47) C ← (1 + c_1 δ(h_σ) − c_1 − c_μ Σ w_j) C + c_1 p_c p_cᵀ + c_μ Σ w°_i y_i y_iᵀ
@@ -509,13 +510,12 @@ impl Optimizer for Cmaes {
         }
         let count = selected.len() / n;
         add_product(
-            view_mut(&mut self.covariance, n, n),
-            view(&weighted, n, count),
-            view(&selected, n, count).transpose(),
-            p.c_mu,
+            &mut self.covariance,
+            View::new(&weighted, n, count),
+            View::new(&selected, n, count).t(),
         );
         // (44) σ ← σ exp(c_σ/d_σ (‖p_σ‖/E‖N(0,I)‖ − 1))
-        self.sigma *= (p.c_sigma / p.d_sigma * (p_sigma_norm / expected_norm - 1.0)).exp();
+        self.sigma *= libm::exp(p.c_sigma / p.d_sigma * (p_sigma_norm / expected_norm - 1.0));
         self.generation += 1;
         if self.generation - self.decomposed_at >= self.params.eigen_interval {
             self.decompose();
@@ -618,7 +618,9 @@ mod tests {
     fn defaults_follow_table_1() {
         let p = CmaesParams::defaults(10, Variant::Textbook);
         assert_eq!((p.population, p.parents), (10, 5));
-        let w: Vec<f64> = (1..=5).map(|i| 5.5f64.ln() - (i as f64).ln()).collect();
+        let w: Vec<f64> = (1..=5)
+            .map(|i| libm::log(5.5) - libm::log(i as f64))
+            .collect();
         let total: f64 = w.iter().sum();
         let mu_eff = total * total / w.iter().map(|x| x * x).sum::<f64>();
         assert!((p.c_sigma - (mu_eff + 2.0) / (10.0 + mu_eff + 5.0)).abs() < 1e-15);

@@ -23,8 +23,6 @@ pub mod sss;
 pub mod xnes;
 
 use crate::seed::Rng;
-use rand::RngExt as _;
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 pub use cmaes::{Cmaes, CmaesParams};
@@ -133,7 +131,7 @@ impl<T: Optimizer + ?Sized> Optimizer for Box<T> {
 
 /// The default population of the NES and CMA-ES for `d` parameters, `4 + ⌊3 ln d⌋`.
 pub fn default_population(d: usize) -> usize {
-    4 + (3.0 * (d as f64).ln()).floor() as usize
+    4 + (3.0 * libm::log(d as f64)).floor() as usize
 }
 
 /// Which form of an algorithm to run.
@@ -179,7 +177,5 @@ pub(crate) fn mirrored_pairs(
 
 /// `columns` standard-normal vectors of length `rows`, as a column-major matrix.
 pub(crate) fn standard_normal_matrix(rng: &mut Rng, rows: usize, columns: usize) -> Vec<f64> {
-    (0..rows * columns)
-        .map(|_| rng.sample(StandardNormal))
-        .collect()
+    crate::seed::standard_normals(rng, rows * columns)
 }

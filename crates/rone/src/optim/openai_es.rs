@@ -128,7 +128,7 @@ impl Optimizer for OpenAiEs {
         // Adam on −g: θ ← θ − α_t m/(√v + ε)
         self.steps += 1;
         let t = self.steps as f64;
-        let alpha = p.step * (1.0 - p.beta2.powf(t)).sqrt() / (1.0 - p.beta1.powf(t));
+        let alpha = p.step * (1.0 - libm::pow(p.beta2, t)).sqrt() / (1.0 - libm::pow(p.beta1, t));
         for (i, g) in gradient.iter().enumerate() {
             let descent = -g;
             let m = &mut self.first_moment[i];

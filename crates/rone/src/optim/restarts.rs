@@ -520,16 +520,16 @@ impl<O: Restartable> Restarting<O> {
         let (regime, population, sigma0) = if small {
             let u1: f64 = rng.random();
             let u2: f64 = rng.random();
-            let growth = q.powf(self.large_runs as f64);
-            let population = (lambda0 * growth.powf(u2 * u2)).floor() as usize;
+            let growth = libm::pow(q, self.large_runs as f64);
+            let population = (lambda0 * libm::pow(growth, u2 * u2)).floor() as usize;
             (
                 Regime::Small,
                 population,
-                self.first_sigma0 * 0.01f64.powf(u1),
+                self.first_sigma0 * libm::pow(0.01, u1),
             )
         } else {
             self.large_runs += 1;
-            let population = (lambda0 * q.powf(self.large_runs as f64)).round() as usize;
+            let population = (lambda0 * libm::pow(q, self.large_runs as f64)).round() as usize;
             (Regime::Large, population, self.first_sigma0)
         };
         let population = population.max(2);
@@ -681,7 +681,7 @@ mod tests {
     /// Spread fitness without a trend: generation g's values are a fixed pattern moved
     /// up and down by a bounded wave.
     fn wavy(g: u64) -> Vec<f64> {
-        let shift = (g as f64 * 0.7).sin();
+        let shift = libm::sin(g as f64 * 0.7);
         (0..6).map(|i| shift + i as f64).collect()
     }
 
@@ -916,7 +916,9 @@ mod tests {
         (0..generations)
             .map(|g| {
                 let lambda = search.ask(&mut stream(7, "ask", g)).len();
-                let f: Vec<f64> = (0..lambda).map(|i| i as f64 + (g as f64).sin()).collect();
+                let f: Vec<f64> = (0..lambda)
+                    .map(|i| i as f64 + libm::sin(g as f64))
+                    .collect();
                 search.tell(&f);
                 lambda
             })

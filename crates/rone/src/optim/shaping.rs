@@ -24,9 +24,9 @@ pub fn ranking(fitness: &[f64]) -> Vec<usize> {
 /// `u_k = max(0, ln(λ/2 + 1) − ln k) / Σ_j max(0, ln(λ/2 + 1) − ln j) − 1/λ`.
 /// They sum to 0.
 pub fn nes_utilities(lambda: usize) -> Vec<f64> {
-    let top = (lambda as f64 / 2.0 + 1.0).ln();
+    let top = libm::log(lambda as f64 / 2.0 + 1.0);
     let raw: Vec<f64> = (1..=lambda)
-        .map(|k| (top - (k as f64).ln()).max(0.0))
+        .map(|k| (top - libm::log(k as f64)).max(0.0))
         .collect();
     let total: f64 = raw.iter().sum();
     raw.iter()
@@ -41,7 +41,7 @@ pub fn lab_weights(lambda: usize, mu: usize) -> Vec<f64> {
     let raw: Vec<f64> = (1..=lambda)
         .map(|k| {
             if k <= mu {
-                ((mu + 1) as f64).ln() - (k as f64).ln()
+                libm::log((mu + 1) as f64) - libm::log(k as f64)
             } else {
                 0.0
             }
@@ -112,7 +112,7 @@ mod tests {
         }
         // μ = 2: ln 3 − ln 1 and ln 3 − ln 2, normalised; 2/3 and 1/3.
         let w = lab_weights(4, 2);
-        assert!((w[0] - 3f64.ln() / (2.0 * 3f64.ln() - 2f64.ln())).abs() < 1e-15);
+        assert!((w[0] - libm::log(3.0) / (2.0 * libm::log(3.0) - libm::log(2.0))).abs() < 1e-15);
         assert_eq!(lab_linear_weights(4)[..2], [2.0 / 3.0, 1.0 / 3.0]);
     }
 

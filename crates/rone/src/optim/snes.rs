@@ -30,7 +30,7 @@ key_group! {
         /// Learning rate of the mean η_μ; default 1.
         eta_mu: f64 = 1.0; POSITIVE;
         /// Learning rate of the step sizes η_σ; default `(3 + ln d)/(5√d)` (Table 1).
-        eta_sigma: f64 = (3.0 + (d as f64).ln()) / (5.0 * (d as f64).sqrt()); POSITIVE;
+        eta_sigma: f64 = (3.0 + libm::log(d as f64)) / (5.0 * (d as f64).sqrt()); POSITIVE;
         /// Initial step size of every coordinate; default 1.
         sigma0: f64 = 1.0; POSITIVE;
     }
@@ -133,7 +133,7 @@ impl Optimizer for Snes {
             };
             self.mean[i] += self.params.eta_mu * scale * grad_mu[i];
             // [A6.10] σ ← σ ⊙ exp(η_σ/2 ∇σ)
-            self.sigma[i] *= (0.5 * self.params.eta_sigma * grad_sigma[i]).exp();
+            self.sigma[i] *= libm::exp(0.5 * self.params.eta_sigma * grad_sigma[i]);
         }
         self.samples.clear();
     }
@@ -159,9 +159,9 @@ mod tests {
     fn defaults_follow_table_1() {
         let p = SnesParams::defaults(165, Variant::Textbook);
         assert_eq!(p.population, 19);
-        assert!((p.eta_sigma - (3.0 + 165f64.ln()) / (5.0 * 165f64.sqrt())).abs() < 1e-15);
+        assert!((p.eta_sigma - (3.0 + libm::log(165.0)) / (5.0 * 165f64.sqrt())).abs() < 1e-15);
         let lab = SnesParams::defaults(165, Variant::Lab);
-        let lab_code = 0.6 * (3.0 + 165f64.ln()) / 3.0 / 165f64.sqrt();
+        let lab_code = 0.6 * (3.0 + libm::log(165.0)) / 3.0 / 165f64.sqrt();
         assert!((lab.eta_sigma - lab_code).abs() < 1e-15);
     }
 }

@@ -21,7 +21,6 @@ use crate::optim::Optimizer;
 use crate::optim::shaping::rank_key;
 use crate::seed::Rng;
 use rand::RngExt as _;
-use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 /// How a mutated gene that is not replaced is perturbed.
@@ -143,9 +142,7 @@ impl Sss {
                     Mutation::Uniform => {
                         rng.random_range(-p.perturbation_size..=p.perturbation_size)
                     }
-                    Mutation::Gaussian => {
-                        p.perturbation_size * rng.sample::<f64, _>(StandardNormal)
-                    }
+                    Mutation::Gaussian => p.perturbation_size * crate::seed::standard_normal(rng),
                 };
                 (gene + step).clamp(-range, range)
             })

@@ -23,7 +23,7 @@
 
 use crate::key_group;
 use crate::keys::{Choice, Count, KeyGroup as _, POSITIVE};
-use crate::optim::linalg::{identity, product, symmetric_expm, times_expm_low_rank, view};
+use crate::optim::linalg::{View, identity, product, symmetric_expm, times_expm_low_rank};
 use crate::optim::shaping::{lab_weights, nes_utilities, ranking};
 use crate::optim::{AlgorithmEntry, Centred};
 use crate::optim::{Optimizer, Variant, default_population, standard_normal_matrix};
@@ -54,7 +54,7 @@ key_group! {
 fn default_eta(d: usize, variant: Variant) -> f64 {
     let dim = d as f64;
     match variant {
-        Variant::Textbook => 3.0 * (3.0 + dim.ln()) / (5.0 * dim * dim.sqrt()),
+        Variant::Textbook => 3.0 * (3.0 + libm::log(dim)) / (5.0 * dim * dim.sqrt()),
         Variant::Lab => (1.0 / dim).min(0.25),
     }
 }
@@ -132,7 +132,7 @@ impl Xnes {
     /// `Σ|A_ij|/d ≥ 100`.
     fn reset_if_diverged(&mut self) {
         let d = self.dim();
-        let log_sigma = self.sigma.ln();
+        let log_sigma = libm::log(self.sigma);
         let size: f64 = (0..d * d)
             .map(|k| (self.log_b[k] + if k % (d + 1) == 0 { log_sigma } else { 0.0 }).abs())
             .sum::<f64>()
@@ -152,12 +152,17 @@ impl Optimizer for Xnes {
         self.samples = standard_normal_matrix(rng, d, lambda);
         // [A5.5] z_k = μ + σ B s_k
         let z = product(
-            view(&self.b, d, d),
-            view(&self.samples, d, lambda),
-            self.sigma,
+            View::new(&self.b, d, d),
+            View::new(&self.samples, d, lambda),
         );
         z.chunks(d)
-            .map(|column| column.iter().zip(&self.mean).map(|(z, m)| m + z).collect())
+            .map(|column| {
+                column
+                    .iter()
+                    .zip(&self.mean)
+                    .map(|(z, m)| m + self.sigma * z)
+                    .collect()
+            })
             .collect()
     }
 
@@ -193,14 +198,14 @@ impl Optimizer for Xnes {
             / d as f64
             - total_utility;
         // [A5.12] μ ← μ + η_μ σ B G_δ
-        let step = product(
-            view(&self.b, d, d),
-            view(&g_delta, d, 1),
-            self.params.eta_mu * self.sigma,
-        );
-        self.mean.iter_mut().zip(&step).for_each(|(m, s)| *m += s);
+        let step = product(View::new(&self.b, d, d), View::new(&g_delta, d, 1));
+        let rate = self.params.eta_mu * self.sigma;
+        self.mean
+            .iter_mut()
+            .zip(&step)
+            .for_each(|(m, s)| *m += rate * s);
         // [A5.13] σ ← σ exp(η_σ/2 · G_σ)
-        self.sigma *= (0.5 * self.params.eta_sigma * g_sigma).exp();
+        self.sigma *= libm::exp(0.5 * self.params.eta_sigma * g_sigma);
         // [A5.11] G_B = G_M − G_σ I = S diag(u) Sᵀ − (Σu + G_σ) I
         let scale = 0.5 * self.params.eta_b;
         let shift = total_utility + g_sigma;
@@ -211,7 +216,7 @@ impl Optimizer for Xnes {
                 // A failed expm (only possible with non-finite samples) leaves B as it is.
                 let m: Vec<f64> = u.iter().map(|u| scale * u).collect();
                 if let Some(b) = times_expm_low_rank(&self.b, d, &self.samples, lambda, &m) {
-                    let factor = (-scale * shift).exp();
+                    let factor = libm::exp(-scale * shift);
                     self.b = b.iter().map(|v| v * factor).collect();
                 }
             }
@@ -222,9 +227,8 @@ impl Optimizer for Xnes {
                     column.iter_mut().for_each(|s| *s *= u);
                 }
                 let mut g_b = product(
-                    view(&weighted, d, lambda),
-                    view(&self.samples, d, lambda).transpose(),
-                    1.0,
+                    View::new(&weighted, d, lambda),
+                    View::new(&self.samples, d, lambda).t(),
                 );
                 for i in 0..d {
                     g_b[i * d + i] -= shift;
@@ -255,13 +259,12 @@ impl Optimizer for Xnes {
 mod tests {
     use super::*;
     use crate::seed::stream;
-    use faer::Mat;
 
     #[test]
     fn defaults_follow_table_1_and_the_lab_code() {
         let p = XnesParams::defaults(165, Variant::Textbook);
         assert_eq!(p.population, 4 + 15);
-        let expected = 3.0 * (3.0 + 165f64.ln()) / (5.0 * 165.0 * 165f64.sqrt());
+        let expected = 3.0 * (3.0 + libm::log(165.0)) / (5.0 * 165.0 * 165f64.sqrt());
         assert!((p.eta_sigma - expected).abs() < 1e-15 && p.eta_b == p.eta_sigma);
         assert_eq!(XnesParams::defaults(10, Variant::Textbook).population, 10);
         let lab = XnesParams::defaults(165, Variant::Lab);
@@ -287,8 +290,10 @@ mod tests {
                     .collect();
                 xnes.tell(&fitness);
             }
-            let det = Mat::from_fn(d, d, |i, j| xnes.b[j * d + i]).determinant();
-            assert!((det - 1.0).abs() < 1e-9, "{variant:?}: det B = {det}");
+            // |det B| = |det R| for B = QR; B stays a rotation of a positive definite matrix.
+            let (_, r) = crate::optim::linalg::thin_qr(View::new(&xnes.b, d, d));
+            let det: f64 = (0..d).map(|i| r[i * d + i]).product::<f64>().abs();
+            assert!((det - 1.0).abs() < 1e-9, "{variant:?}: |det B| = {det}");
         }
     }
 }

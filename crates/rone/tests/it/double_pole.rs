@@ -105,7 +105,7 @@ fn matches_the_golden_trajectories() {
 fn constant_controller(action: f64) -> (NetworkSpec, Vec<f64>) {
     let spec = NetworkSpec::new(NetworkKind::FeedForward, 3, 1, 1);
     let mut params = vec![0.0; spec.parameter_count()];
-    params[1] = action.atanh();
+    params[1] = libm::atanh(action);
     (spec, params)
 }
 

@@ -91,7 +91,7 @@ fn log_spread(count: usize, low: f64, high: f64, seed: u64) -> Vec<f64> {
     let mut rng = stream(seed, "lanes-test", 1);
     (0..count)
         .map(|_| {
-            let magnitude = 10f64.powf(rand::RngExt::random_range(&mut rng, low..high));
+            let magnitude = ::libm::pow(10.0, rand::RngExt::random_range(&mut rng, low..high));
             if rand::RngExt::random(&mut rng) {
                 magnitude
             } else {

@@ -559,10 +559,10 @@ fn short_runs_write_the_files_they_always_wrote() {
         (
             &["algorithm.name=snes"],
             [
-                "d6c47472dbaaa231893b396a531e8cd6089103ccae5407aa3b181cd72961be5f",
-                "f9c3011758feaeb8175fdb99adf2dd32ded36c70385e41bb2e4e481aa1c769b0",
+                "a44b1d1c23e7ce1c8926b911cc3566d1272747115e7bda4451edf63f19832faa",
+                "cd99d62599523038b880608ea438124f069027b8603e02052777080d70bc094e",
                 "0a1305f5434ecfaf39e0792d88a19762e1763aef656955d0e8e9f5f72b260ebe",
-                "024869addf419fa148414b219172df501a40cceb2d8c257a5ea6e751df78199e",
+                "3d1b68084f1192769fe5683e97ae14ffebe88e86a289be33e990caa00c91edc0",
             ],
         ),
         (

@@ -96,7 +96,7 @@ fn robots_start_in_the_square_around_the_nest_without_overlapping() {
         for (k, r) in world.robots.iter().enumerate() {
             assert!((r.x - nx).abs() <= 0.5 + 1e-12 && (r.y - ny).abs() <= 0.5 + 1e-12);
             for o in &world.robots[k + 1..] {
-                assert!((o.x - r.x).hypot(o.y - r.y) >= 0.34 - 1e-12);
+                assert!(libm::hypot(o.x - r.x, o.y - r.y) >= 0.34 - 1e-12);
             }
         }
         assert_eq!(

@@ -80,7 +80,7 @@ fn sensor_directions() -> &'static [(f64, f64); 36] {
     DIRECTIONS.get_or_init(|| {
         std::array::from_fn(|k| {
             let a = (-15.0 + 10.0 * k as f64).to_radians();
-            (a.cos(), a.sin())
+            (libm::cos(a), libm::sin(a))
         })
     })
 }
@@ -88,7 +88,7 @@ fn sensor_directions() -> &'static [(f64, f64); 36] {
 /// The 36 infrared activations of robot `i`.
 pub fn infrared(world: &World, i: usize) -> [f64; 36] {
     let heading = world.robots[i].heading;
-    infrared_facing(world, i, (heading.cos(), heading.sin()))
+    infrared_facing(world, i, (libm::cos(heading), libm::sin(heading)))
 }
 
 /// [`infrared`] with the robot's heading as (cos, sin).
@@ -120,8 +120,8 @@ fn infrared_facing(world: &World, i: usize, (hc, hs): (f64, f64)) -> [f64; 36] {
         // centre (bearing β, distance d), so only the sensors within asin(r/d) of β
         // can see it.
         let d = (dx * dx + dy * dy).sqrt();
-        let bearing = (dy * hc - dx * hs).atan2(dx * hc + dy * hs).to_degrees();
-        let half = (r / d).min(1.0).asin().to_degrees();
+        let bearing = libm::atan2(dy * hc - dx * hs, dx * hc + dy * hs).to_degrees();
+        let half = libm::asin((r / d).min(1.0)).to_degrees();
         let first = ((bearing - half + 15.0) / 10.0).ceil() as i64;
         let last = ((bearing + half + 15.0) / 10.0).floor() as i64;
         for k in first..=last {
@@ -182,7 +182,7 @@ fn cover(covered: &mut Vec<(f64, f64)>, low: f64, high: f64) {
 /// then of the front-right one.
 pub fn camera(world: &World, i: usize, scratch: &mut Scratch) -> [f64; 4] {
     let heading = world.robots[i].heading;
-    camera_facing(world, i, (heading.cos(), heading.sin()), scratch)
+    camera_facing(world, i, (libm::cos(heading), libm::sin(heading)), scratch)
 }
 
 /// [`camera`] with the robot's heading as (cos, sin).
@@ -206,10 +206,10 @@ fn camera_facing(world: &World, i: usize, (hc, hs): (f64, f64), scratch: &mut Sc
         if distance <= r {
             continue;
         }
-        let bearing = left.atan2(ahead);
-        let half = (r / distance).asin();
+        let bearing = libm::atan2(left, ahead);
+        let half = libm::asin(r / distance);
         // Which side of the other robot faces the observer.
-        let facing = -(dx * other.heading.cos() + dy * other.heading.sin()) > 0.0;
+        let facing = -(dx * libm::cos(other.heading) + dy * libm::sin(other.heading)) > 0.0;
         scratch.seen.push(Seen {
             low: bearing - half,
             high: bearing + half,
@@ -248,7 +248,7 @@ fn camera_facing(world: &World, i: usize, (hc, hs): (f64, f64), scratch: &mut Sc
 /// The controller's inputs for robot `i` (see the module docs).
 pub fn inputs(world: &World, i: usize, scratch: &mut Scratch) -> [f64; INPUTS] {
     let me = world.robots[i];
-    let (c, s) = (me.heading.cos(), me.heading.sin());
+    let (c, s) = (libm::cos(me.heading), libm::sin(me.heading));
     let ir = infrared_facing(world, i, (c, s));
     let cam = camera_facing(world, i, (c, s), scratch);
     let ground = |side: f64| {
@@ -285,7 +285,7 @@ mod tests {
         let ir = infrared(&w, 0);
         // Sensors 1 and 2 look 5° either side of the heading, from the body's edge in
         // their direction: 0.22/cos 5° − 0.17 m to the wall.
-        let expected = 1.0 - (0.22 / 5f64.to_radians().cos() - 0.17) / 0.1;
+        let expected = 1.0 - (0.22 / libm::cos(5f64.to_radians()) - 0.17) / 0.1;
         assert!((ir[1] - expected).abs() < 1e-9, "{}", ir[1]);
         assert!((ir[2] - expected).abs() < 1e-9);
         // Sideways and behind: nothing within range.
@@ -324,9 +324,9 @@ mod tests {
         let mut w = world(&[(1.0, 1.0, 0.0), (2.0, 1.0 + 0.2, PI)]);
         w.robots[1].front_led = true;
         let cam = camera(&w, 0, &mut Scratch::default());
-        let d = 1.0f64.hypot(0.2);
-        let bearing = 0.2f64.atan2(1.0);
-        let half = (0.17 / d).asin();
+        let d = libm::hypot(1.0, 0.2);
+        let bearing = libm::atan2(0.2, 1.0);
+        let half = libm::asin(0.17 / d);
         // Its interval is inside 0…45° except the part below 0°.
         let expected = ((bearing + half).min(FRAC_PI_4) - (bearing - half).max(0.0)) / FRAC_PI_4;
         assert!((cam[0] - expected).abs() < 1e-12, "{cam:?}");

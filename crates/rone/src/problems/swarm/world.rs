@@ -169,8 +169,8 @@ impl World {
             let r = self.robots[i];
             let mid = r.heading + turn * p.dt / 2.0;
             let (x, y) = (
-                r.x + speed * p.dt * mid.cos(),
-                r.y + speed * p.dt * mid.sin(),
+                r.x + speed * p.dt * libm::cos(mid),
+                r.y + speed * p.dt * libm::sin(mid),
             );
             if !self.collides(i, x, y) {
                 let (was_in_nest, old_cell) = (self.in_nest(r.x, r.y), self.cell_of(r.x, r.y));
