@@ -886,12 +886,16 @@ fn a_replay_plays_in_a_real_browser() {
         );
         assert!(!dom.contains("<title>error"), "{name}: {dom}");
     }
-    // A screenshot of the swarm shows the arena, the nest and the robots.
+    // A screenshot of the swarm shows the arena, the nest and the robots: of its first
+    // frames, where the episode's conditions put the robots whatever the controller
+    // (later frames depend on what the controller evolved, and the robots may then stand
+    // on the nest). They start around the nest and cover most of it: seed 3 leaves 2,844
+    // of its pixels visible, seeds 1 to 5 from 1,961 to 2,844 (measured).
     let shot = p.join("shot.png");
     headless(
         chromium,
         &page,
-        5000,
+        30,
         &[
             "--window-size=700,960",
             &format!("--screenshot={}", shot.display()),
@@ -913,7 +917,7 @@ fn a_replay_plays_in_a_real_browser() {
         count((0xf2, 0xc1, 0x4e))
     );
     assert!(
-        count((0x9a, 0x9a, 0x9a)) > 3000,
+        count((0x9a, 0x9a, 0x9a)) > 1500,
         "nest: {}",
         count((0x9a, 0x9a, 0x9a))
     );

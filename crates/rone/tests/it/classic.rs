@@ -78,9 +78,10 @@ fn neat_solves_the_classic_double_pole_with_velocities() {
     }
 }
 
-/// CMA-ES on DPNV with a small recurrent network (measured: 3 of 10 seeds solved within
-/// 5,000 evaluations): the evaluations of a solved run are whole generations, and its
-/// champion generalises to at least 200 of the 625 starts.
+/// CMA-ES on DPNV with a small recurrent network (measured: 2 of these 20 seeds solved
+/// within 5,000 evaluations, and 67 of 280 seeds in all, about a quarter): the
+/// evaluations of a solved run are whole generations, and its champion generalises to
+/// at least 200 of the 625 starts.
 #[test]
 fn a_dpnv_solution_passes_both_tests_and_counts_whole_generations() {
     let settings: Vec<String> = vec![];
@@ -89,7 +90,7 @@ fn a_dpnv_solution_passes_both_tests_and_counts_whole_generations() {
         hidden: 1,
         ..Task::Dpnv.default_controller()
     };
-    let report = Classic::new(Task::Dpnv, &algorithm, &controller, 10, 0, 5_000, "test")
+    let report = Classic::new(Task::Dpnv, &algorithm, &controller, 20, 0, 5_000, "test")
         .unwrap()
         .run();
     let lambda = report

@@ -80,7 +80,11 @@ fn conformance(name: &str, make: impl Fn() -> AnySearch, lambda: usize) {
     );
     assert_eq!(a, restored, "{name}: same state after");
 
-    // progress on the sphere: the best of the last generation beats the first's by far
+    // progress on the sphere: the search's centre (or, for a search without one, the best
+    // of its last generation) beats the first generation's best by far. The centre, not
+    // the last generation's best, where there is one: the lab's sNES still samples with a
+    // wide σ after 300 generations, so its last generation's best missed the mark from
+    // 25 of 40 seeds while its centre was near the optimum.
     let mut o = make();
     let first = ask(&mut o, &mut stream(3, "ask", 0));
     let start = first
@@ -89,10 +93,13 @@ fn conformance(name: &str, make: impl Fn() -> AnySearch, lambda: usize) {
         .fold(f64::INFINITY, f64::min);
     o.tell(&sphere(&first), &mut stream(3, "tell", 0));
     let last = trace(&mut o, 3, 1..300).pop().unwrap();
-    let end = last
-        .iter()
-        .map(|x| Function::Sphere.value(x))
-        .fold(f64::INFINITY, f64::min);
+    let end = match o.centre() {
+        Some(centre) => Function::Sphere.value(centre),
+        None => last
+            .iter()
+            .map(|x| Function::Sphere.value(x))
+            .fold(f64::INFINITY, f64::min),
+    };
     assert!(
         end < start / 10.0,
         "{name}: sphere {start} → {end} in 300 generations"

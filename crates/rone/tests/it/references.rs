@@ -1,6 +1,7 @@
 //! The optimizers on the standard test functions in 10 dimensions, against the reference
-//! medians of the guide's table (docs/algorithms.md, "Checking an algorithm": purecma for
-//! CMA-ES, a transcription of the JMLR algorithms for the NES; evaluations to f ≤ 1e-8
+//! medians of the guide's table (docs/algorithms.md, "Checking an algorithm": purecma with
+//! the tutorial's step-size rule for CMA-ES, from tools/purecma-reference.py; a
+//! transcription of the JMLR algorithms for the NES; evaluations to f ≤ 1e-8
 //! over 25 seeds; x0 = 0.5·1 for sphere and ellipsoid, 0 for Rosenbrock; σ0 = 0.5; the
 //! default λ and learning rates), through the same code that `rone functions` runs.
 //!
@@ -63,17 +64,17 @@ fn check(algorithm: &str, function: Function, reference: f64, at_least_solved: u
 
 #[test]
 fn cmaes_sphere() {
-    check("cmaes", Function::Sphere, 1360.0, 25);
+    check("cmaes", Function::Sphere, 1240.0, 25);
 }
 
 #[test]
 fn cmaes_ellipsoid() {
-    check("cmaes", Function::Ellipsoid, 5740.0, 25);
+    check("cmaes", Function::Ellipsoid, 5720.0, 25);
 }
 
 #[test]
 fn cmaes_rosenbrock() {
-    check("cmaes", Function::Rosenbrock, 6015.0, 23);
+    check("cmaes", Function::Rosenbrock, 6060.0, 23);
 }
 
 #[test]
