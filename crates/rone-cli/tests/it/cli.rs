@@ -1,8 +1,7 @@
 //! The `rone` binary end to end: a short run writes every output, `rone eval` reads its
 //! controller, and bad input ends with a clear message and a non-zero exit.
 
-use crate::common::{rone, stderr, write_small_grid};
-use std::io::Write;
+use crate::common::{rone, skip_outside_ci, stderr, write_small_grid};
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -667,12 +666,10 @@ fn the_figures_study_runs_once_for_its_three_figures() {
 fn torcs_installed() -> bool {
     match rone::problems::car_racing::Torcs::locate() {
         Ok(_) => true,
-        Err(e) if std::env::var("CI").as_deref() != Ok("true") => {
-            // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
-            let _ = writeln!(std::io::stderr(), "SKIPPED: {e}");
+        Err(e) => {
+            skip_outside_ci(&e.to_string());
             false
         }
-        Err(e) => panic!("TORCS must be installed in CI: {e}"),
     }
 }
 
@@ -781,15 +778,9 @@ fn chromium() -> Option<&'static str> {
     let path = "/usr/bin/chromium";
     if Path::new(path).is_file() {
         Some(path)
-    } else if std::env::var("CI").as_deref() != Ok("true") {
-        // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: no Chromium at {path} (apt-get install chromium)"
-        );
-        None
     } else {
-        panic!("Chromium must be installed in CI");
+        skip_outside_ci(&format!("no Chromium at {path} (apt-get install chromium)"));
+        None
     }
 }
 

@@ -16,6 +16,7 @@
 //! A change that is meant to change a run's bits changes these digests, once, on
 //! purpose; the failure message lists the digests found.
 
+use crate::common::skip_outside_ci;
 use sha2::{Digest, Sha256};
 use std::path::Path;
 use std::process::Command;
@@ -284,20 +285,13 @@ const MODELS: [&str; 3] = ["qemu64", "Nehalem", "Haswell"];
 
 #[test]
 fn every_algorithm_writes_the_committed_bytes_under_qemu_s_processor_models() {
-    let qemu = "qemu-x86_64";
-    if Command::new(qemu).arg("--version").output().is_err() {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "{qemu} is missing: CI installs Debian's qemu-user"
-        );
-        use std::io::Write as _;
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: {qemu} is missing (Debian's qemu-user)"
-        );
+    // The models are x86-64 processors: elsewhere, the native test is the check.
+    if !cfg!(target_arch = "x86_64") {
         return;
     }
-    if !cfg!(target_arch = "x86_64") {
+    let qemu = "qemu-x86_64";
+    if Command::new(qemu).arg("--version").output().is_err() {
+        skip_outside_ci(&format!("no {qemu} (apt-get install qemu-user)"));
         return;
     }
     for model in MODELS {

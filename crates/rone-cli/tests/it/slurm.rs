@@ -3,8 +3,7 @@
 //! cluster is the one-node cluster of `tools/slurm-one-node`, which `.ci/run` starts;
 //! outside CI (`CI=true`), without a cluster the test says so and is skipped.
 
-use crate::common::{rone, stderr, write_small_grid};
-use std::io::Write;
+use crate::common::{rone, skip_outside_ci, stderr, write_small_grid};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -15,15 +14,7 @@ fn cluster() -> bool {
         .output()
         .is_ok_and(|o| o.status.success() && !o.stdout.is_empty());
     if !up {
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "no Slurm cluster answers: CI starts one with tools/slurm-one-node"
-        );
-        // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: no Slurm cluster answers (tools/slurm-one-node starts one)"
-        );
+        skip_outside_ci("no Slurm cluster answers (tools/slurm-one-node starts one)");
     }
     up
 }

@@ -8,8 +8,9 @@
 //! fuses them); only how many elements run side by side changes with the vector
 //! instructions, so the kernels run on the widest instruction set the processor has
 //! ([`Isa`]: AVX-512, AVX2 or the compilation target's) and give the same bits on all.
-//! The decompositions are sequential loops of the same kind, their square roots exact
-//! (IEEE 754) and their `hypot` the `libm` crate's, which is the same code everywhere.
+//! The decompositions are loops of the same kind (every sum in a fixed order, dispatched
+//! the same way), their square roots exact (IEEE 754) and their `hypot` the `libm`
+//! crate's, which is the same code everywhere.
 
 use crate::lanes::Isa;
 

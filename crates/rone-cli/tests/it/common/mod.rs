@@ -1,6 +1,7 @@
 //! What the binary's end-to-end tests share: running `rone`, its messages, and a small
 //! sweep file.
 
+use std::io::Write as _;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -11,6 +12,17 @@ pub fn rone(args: &[&str], cwd: &Path) -> Output {
         .current_dir(cwd)
         .output()
         .expect("the binary runs")
+}
+
+/// Says that a test is skipped because `missing` (a tool or a service, and how to get
+/// it) is not here; in CI (`CI=true`), whose `.ci/run` provides it, fails instead.
+pub fn skip_outside_ci(missing: &str) {
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "{missing}: CI must have it"
+    );
+    // Straight to stderr: libtest captures eprintln!, and shows it only if the test fails.
+    let _ = writeln!(std::io::stderr(), "SKIPPED: {missing}");
 }
 
 /// What a command said on stderr.
