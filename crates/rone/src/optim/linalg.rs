@@ -12,7 +12,7 @@
 //! the same way), their square roots exact (IEEE 754) and their `hypot` the `libm`
 //! crate's, which is the same code everywhere.
 
-use crate::lanes::Isa;
+use crate::lanes::{Isa, Kernel, Simd};
 
 /// The `n×n` identity, column-major.
 pub fn identity(n: usize) -> Vec<f64> {
@@ -91,37 +91,29 @@ fn add_product_on(isa: Isa, dst: &mut [f64], lhs: View<'_>, rhs: View<'_>) {
     assert!(!lhs.transposed, "the left factor is a matrix as stored");
     assert_eq!(lhs.cols, rhs.rows, "the inner dimensions");
     assert_eq!(dst.len(), lhs.rows * rhs.cols, "the product's shape");
-    assert!(isa.is_available(), "{} is not available", isa.name());
-    match isa {
-        // SAFETY: the processor has the instructions (checked above).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { accumulate_avx512(dst, lhs, rhs) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { accumulate_avx2(dst, lhs, rhs) },
-        _ => accumulate::<4, 4>(dst, lhs, rhs),
+    isa.run(Accumulate { dst, lhs, rhs });
+}
+
+/// [`accumulate`] as a [`Kernel`], compiled for each instruction set: tiles of 16×4 on
+/// AVX-512's sixteen lanes (two registers a column, eight independent chains of
+/// additions), of 8×4 on the others.
+struct Accumulate<'d, 'm> {
+    dst: &'d mut [f64],
+    lhs: View<'m>,
+    rhs: View<'m>,
+}
+
+impl Kernel for Accumulate<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<S: Simd>(self, _: S) {
+        if S::LANES >= 16 {
+            accumulate::<16, 4>(self.dst, self.lhs, self.rhs)
+        } else {
+            accumulate::<8, 4>(self.dst, self.lhs, self.rhs)
+        }
     }
-}
-
-/// [`accumulate`] compiled for AVX-512: tiles of 16×4, two registers a column, eight
-/// independent chains of additions.
-///
-/// # Safety
-/// The processor must have AVX-512 F.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn accumulate_avx512(dst: &mut [f64], lhs: View<'_>, rhs: View<'_>) {
-    accumulate::<16, 4>(dst, lhs, rhs)
-}
-
-/// [`accumulate`] compiled for AVX2: tiles of 8×4, two registers a column.
-///
-/// # Safety
-/// The processor must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn accumulate_avx2(dst: &mut [f64], lhs: View<'_>, rhs: View<'_>) {
-    accumulate::<8, 4>(dst, lhs, rhs)
 }
 
 /// `dst ← dst + lhs·rhs` in tiles of `R×C` elements, each held in registers while the
@@ -279,43 +271,25 @@ pub fn symmetric_eigen(a: &[f64], n: usize) -> Option<(Vec<f64>, Vec<f64>)> {
 /// and its eigenvectors into `v`'s columns, in no order, on the instruction set `isa`
 /// (which the processor must have; every one gives the same bits).
 fn decompose_on(isa: Isa, v: &mut [f64], d: &mut [f64], n: usize) -> Option<()> {
-    assert!(isa.is_available(), "{} is not available", isa.name());
-    match isa {
-        // SAFETY: the processor has the instructions (checked above).
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx512 => unsafe { decompose_avx512(v, d, n) },
-        // SAFETY: as above.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2 => unsafe { decompose_avx2(v, d, n) },
-        _ => decompose(v, d, n),
+    isa.run(Decompose { v, d, n })
+}
+
+/// [`tridiagonalise`] then [`ql_iterate`], as a [`Kernel`] compiled for each instruction
+/// set.
+struct Decompose<'a> {
+    v: &'a mut [f64],
+    d: &'a mut [f64],
+    n: usize,
+}
+
+impl Kernel for Decompose<'_> {
+    type Output = Option<()>;
+
+    #[inline(always)]
+    fn run<S: Simd>(self, _: S) -> Option<()> {
+        let mut e = tridiagonalise(self.v, self.d, self.n);
+        ql_iterate(self.d, &mut e, self.v, self.n)
     }
-}
-
-/// [`decompose`] compiled for AVX-512.
-///
-/// # Safety
-/// The processor must have AVX-512 F.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn decompose_avx512(v: &mut [f64], d: &mut [f64], n: usize) -> Option<()> {
-    decompose(v, d, n)
-}
-
-/// [`decompose`] compiled for AVX2.
-///
-/// # Safety
-/// The processor must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn decompose_avx2(v: &mut [f64], d: &mut [f64], n: usize) -> Option<()> {
-    decompose(v, d, n)
-}
-
-/// [`tridiagonalise`] then [`ql_iterate`].
-#[inline(always)]
-fn decompose(v: &mut [f64], d: &mut [f64], n: usize) -> Option<()> {
-    let mut e = tridiagonalise(v, d, n);
-    ql_iterate(d, &mut e, v, n)
 }
 
 /// `tred2`: reduces the symmetric matrix in `v` (column-major, both halves) to the
